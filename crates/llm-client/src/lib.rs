@@ -1,0 +1,71 @@
+//! Schedule-agnostic LLM transport for point: the only place where a probabilistic model
+//! touches the system.
+//!
+//! This crate sends chat requests to language models and returns their raw replies with the
+//! accounting a run record needs (token usage, measured latency, attempts, the structured-output
+//! mode actually used). It knows nothing about schedules: the validation pipeline built on top
+//! of it treats every [`ChatReply::text`] as untrusted until its checker accepts it.
+//!
+//! All backends implement one dyn-compatible trait, [`LlmBackend`]:
+//! - [`OpenAiBackend`] talks to any OpenAI-compatible `/v1/chat/completions` endpoint
+//!   (OpenAI, DeepSeek, vLLM, llama.cpp's `llama-server`, Ollama), with per-request timeouts,
+//!   retries with exponential backoff and jitter on 429/5xx/connection errors (honouring
+//!   `Retry-After`), bounded concurrency, and a structured-output capability probe
+//!   (`json_schema` → `json_object` → unconstrained) decided once per endpoint
+//!   (see [`capability`]). Acceptance of a schema is never taken as enforcement.
+//! - [`Recording`] wraps any backend and appends every exchange to a content-addressed JSONL
+//!   cache; [`Replay`] answers from that cache only, so recorded runs re-run for free.
+//! - [`LocalBackend`] spawns llama.cpp's `llama-server` with the bundled SmolLM2-135M model: a
+//!   real, offline LLM path. Install it with `scripts/install-llama.sh` (builds into
+//!   `~/.cache/point`, about 8-10 minutes on 2 cores; later runs skip it).
+//!
+//! Latency is measured for accounting only; simulations model it in simulation time and
+//! nothing here sleeps except the retry backoff of network backends (and the readiness poll
+//! while a local server loads).
+//!
+//! ```no_run
+//! use point_llm_client::{ChatMessage, ChatRequest, LlmBackend, OpenAiBackend, OpenAiConfig};
+//! # async fn demo() -> Result<(), point_llm_client::LlmError> {
+//! let backend = OpenAiBackend::new(OpenAiConfig {
+//!     api_key_env: Some("OPENAI_API_KEY".into()),
+//!     ..OpenAiConfig::new("https://api.openai.com/v1", "gpt-4o-mini")
+//! })?;
+//! let req = ChatRequest::new(vec![ChatMessage::user("Say hi as JSON")]).with_schema(
+//!     "greeting",
+//!     serde_json::json!({"type": "object", "properties": {"hi": {"type": "string"}},
+//!                        "required": ["hi"], "additionalProperties": false}),
+//! );
+//! let reply = backend.chat(&req).await?;
+//! println!("{} ({} ms, {:?})", reply.text, reply.latency_ms, reply.structured);
+//! # Ok(()) }
+//! ```
+//!
+//! # Tests
+//!
+//! `cargo test -p point-llm-client` runs the unit tests and the integration tests against a
+//! misbehaving OpenAI-style server on loopback. The end-to-end test of the real local model is
+//! ignored by default; after `scripts/install-llama.sh` run it with
+//!
+//! ```text
+//! POINT_LOCAL_LLM=1 cargo test -p point-llm-client -- --ignored local
+//! ```
+//!
+//! (`POINT_LLAMA_SERVER` and `POINT_LOCAL_MODEL` override the binary and model paths.)
+
+pub mod backend;
+pub mod cache;
+pub mod capability;
+pub mod error;
+pub mod local;
+pub mod message;
+pub mod openai;
+pub mod retry;
+
+pub use backend::{BackendInfo, LlmBackend};
+pub use cache::{CacheEntry, Recording, Replay, cache_key};
+pub use capability::StructuredMode;
+pub use error::LlmError;
+pub use local::{LocalBackend, LocalConfig};
+pub use message::{ChatMessage, ChatReply, ChatRequest, Role, StructuredSchema, Usage};
+pub use openai::{OpenAiBackend, OpenAiConfig};
+pub use retry::RetryPolicy;

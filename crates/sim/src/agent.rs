@@ -1,0 +1,130 @@
+//! Traffic agents: their kinds, boxes, recordings and policies.
+
+use crate::geometry::{OrientedBox, Pose};
+use crate::idm::IdmParams;
+use serde::{Deserialize, Serialize};
+
+/// What an agent is. Trucks are vehicles for every metric; the kind only
+/// matters for descriptions ("this truck") and for vulnerable road users.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentKind {
+    /// A passenger car, van or similar.
+    Vehicle,
+    /// A truck or bus.
+    Truck,
+    /// A bicycle with its rider.
+    Cyclist,
+    /// A pedestrian.
+    Pedestrian,
+    /// A static object: cone, barrier, parked obstacle.
+    StaticObject,
+}
+
+impl AgentKind {
+    /// Vehicles and trucks.
+    pub fn is_vehicle(self) -> bool {
+        matches!(self, AgentKind::Vehicle | AgentKind::Truck)
+    }
+    /// Pedestrians and cyclists (nuPlan's vulnerable road users).
+    pub fn is_vulnerable(self) -> bool {
+        matches!(self, AgentKind::Cyclist | AgentKind::Pedestrian)
+    }
+}
+
+/// An agent's state at one step: box-centre pose and speed along its heading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AgentState {
+    /// Box-centre pose.
+    pub pose: Pose,
+    /// Speed along the heading (m/s).
+    pub v: f64,
+}
+
+/// A time-indexed recording: `states[k]` is the state at step
+/// `start_step + k`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Recording {
+    /// First step with a state.
+    #[serde(default)]
+    pub start_step: u32,
+    /// Consecutive states, one per 0.1 s step.
+    pub states: Vec<AgentState>,
+}
+
+impl Recording {
+    /// The recorded state at `step`, if any.
+    pub fn at(&self, step: u32) -> Option<&AgentState> {
+        step.checked_sub(self.start_step)
+            .and_then(|k| self.states.get(k as usize))
+    }
+    /// One past the last recorded step.
+    pub fn end_step(&self) -> u32 {
+        self.start_step + self.states.len() as u32
+    }
+}
+
+/// How an agent moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentPolicy {
+    /// Replays its recording and disappears after it (nuPlan CLS-NR).
+    #[default]
+    LogReplay,
+    /// Replays its recording, then hands over to IDM from the last state.
+    LogThenIdm,
+    /// Starts from the first recorded state and follows its lane with IDM
+    /// (nuPlan CLS-R).
+    Idm,
+}
+
+/// One agent of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentSpec {
+    /// Track id, unique within the scenario.
+    pub id: u32,
+    /// Kind of agent.
+    pub kind: AgentKind,
+    /// Box length (m).
+    pub length: f64,
+    /// Box width (m).
+    pub width: f64,
+    /// Policy.
+    #[serde(default)]
+    pub policy: AgentPolicy,
+    /// IDM parameters when IDM drives it; nuPlan's defaults otherwise.
+    #[serde(default)]
+    pub idm: Option<IdmParams>,
+    /// Recorded states.
+    pub recording: Recording,
+}
+
+/// An agent as observed at one step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrackedAgent {
+    /// Track id.
+    pub id: u32,
+    /// Kind.
+    pub kind: AgentKind,
+    /// Box-centre pose.
+    pub pose: Pose,
+    /// Speed along the heading (m/s).
+    pub v: f64,
+    /// Box length (m).
+    pub length: f64,
+    /// Box width (m).
+    pub width: f64,
+}
+
+impl TrackedAgent {
+    /// The agent's box.
+    pub fn bounding_box(&self) -> OrientedBox {
+        OrientedBox::new(self.pose, self.length, self.width)
+    }
+    /// Velocity vector.
+    pub fn velocity(&self) -> crate::geometry::Vec2 {
+        self.pose.forward() * self.v
+    }
+}

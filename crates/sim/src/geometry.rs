@@ -1,0 +1,206 @@
+//! Planar geometry shared by the whole system: points, poses, oriented boxes.
+//!
+//! Everything is in a right-handed world frame, metres and radians, with the
+//! heading measured counter-clockwise from the +x axis.
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// A point or vector in the world frame (m).
+pub type Vec2 = Vector2<f64>;
+
+/// Wraps an angle to (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let mut r = a.rem_euclid(two_pi);
+    if r > std::f64::consts::PI {
+        r -= two_pi;
+    }
+    r
+}
+
+/// A 2-D pose: position plus heading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading (rad), counter-clockwise from +x.
+    pub heading: f64,
+}
+
+impl Pose {
+    /// Builds a pose.
+    pub fn new(x: f64, y: f64, heading: f64) -> Self {
+        Self { x, y, heading }
+    }
+    /// The position as a vector.
+    pub fn position(&self) -> Vec2 {
+        Vec2::new(self.x, self.y)
+    }
+    /// Unit vector along the heading.
+    pub fn forward(&self) -> Vec2 {
+        Vec2::new(self.heading.cos(), self.heading.sin())
+    }
+    /// Unit vector to the left of the heading.
+    pub fn left(&self) -> Vec2 {
+        Vec2::new(-self.heading.sin(), self.heading.cos())
+    }
+    /// The pose moved by `ds` along its heading.
+    pub fn advanced(&self, ds: f64) -> Pose {
+        let p = self.position() + self.forward() * ds;
+        Pose::new(p.x, p.y, self.heading)
+    }
+}
+
+/// An oriented rectangle: centre, heading, length (along heading) and width.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OrientedBox {
+    /// Centre pose of the box.
+    pub center: Pose,
+    /// Extent along the heading (m).
+    pub length: f64,
+    /// Extent across the heading (m).
+    pub width: f64,
+}
+
+impl OrientedBox {
+    /// Builds a box from its centre pose and size.
+    pub fn new(center: Pose, length: f64, width: f64) -> Self {
+        Self {
+            center,
+            length,
+            width,
+        }
+    }
+
+    /// The four corners, counter-clockwise from front-left:
+    /// front-left, rear-left, rear-right, front-right.
+    pub fn corners(&self) -> [Vec2; 4] {
+        let c = self.center.position();
+        let f = self.center.forward() * (self.length / 2.0);
+        let l = self.center.left() * (self.width / 2.0);
+        [c + f + l, c - f + l, c - f - l, c + f - l]
+    }
+
+    /// Whether two boxes overlap (touching counts), by the separating-axis test
+    /// in parry2d.
+    pub fn intersects(&self, other: &OrientedBox) -> bool {
+        crate::collision::boxes_intersect(self, other)
+    }
+
+    /// Euclidean distance between the two boxes (0 when they overlap).
+    pub fn distance(&self, other: &OrientedBox) -> f64 {
+        crate::collision::box_distance(self, other)
+    }
+}
+
+/// A simple polygon given by its vertices in order (either winding).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Polygon {
+    /// Vertices, not repeating the first at the end.
+    pub points: Vec<Vec2>,
+}
+
+impl Polygon {
+    /// Whether `p` lies inside or on the boundary (even–odd rule).
+    pub fn contains(&self, p: Vec2) -> bool {
+        let n = self.points.len();
+        if n < 3 {
+            return false;
+        }
+        let mut inside = false;
+        let mut j = n - 1;
+        for i in 0..n {
+            let (a, b) = (self.points[i], self.points[j]);
+            if (a.y > p.y) != (b.y > p.y) {
+                let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
+                if p.x < x {
+                    inside = !inside;
+                }
+            }
+            j = i;
+        }
+        inside || self.distance_to_boundary(p) < 1e-9
+    }
+
+    /// Distance from `p` to the polygon's boundary.
+    pub fn distance_to_boundary(&self, p: Vec2) -> f64 {
+        let n = self.points.len();
+        (0..n)
+            .map(|i| segment_distance(p, self.points[i], self.points[(i + 1) % n]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Signed distance outside the polygon: 0 inside, else the distance to
+    /// the boundary.
+    pub fn distance_outside(&self, p: Vec2) -> f64 {
+        if self.contains(p) {
+            0.0
+        } else {
+            self.distance_to_boundary(p)
+        }
+    }
+
+    /// Axis-aligned bounds `(min, max)`.
+    pub fn bounds(&self) -> (Vec2, Vec2) {
+        let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+        let mut hi = -lo;
+        for p in &self.points {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        (lo, hi)
+    }
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+pub fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * t - p).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_maps_into_half_open_interval() {
+        assert!((wrap_angle(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
+        assert!((wrap_angle(7.0) - (7.0 - std::f64::consts::TAU)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn box_corners_of_rotated_box() {
+        let b = OrientedBox::new(Pose::new(1.0, 2.0, std::f64::consts::FRAC_PI_2), 4.0, 2.0);
+        let c = b.corners();
+        // Facing +y: front-left is at (1-1, 2+2).
+        assert!((c[0] - Vec2::new(0.0, 4.0)).norm() < 1e-12);
+        assert!((c[2] - Vec2::new(2.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn polygon_contains_and_distance() {
+        let sq = Polygon {
+            points: vec![
+                Vec2::new(0.0, 0.0),
+                Vec2::new(2.0, 0.0),
+                Vec2::new(2.0, 2.0),
+                Vec2::new(0.0, 2.0),
+            ],
+        };
+        assert!(sq.contains(Vec2::new(1.0, 1.0)));
+        assert!(sq.contains(Vec2::new(2.0, 1.0)));
+        assert!(!sq.contains(Vec2::new(3.0, 1.0)));
+        assert!((sq.distance_outside(Vec2::new(3.0, 1.0)) - 1.0).abs() < 1e-12);
+        assert_eq!(sq.distance_outside(Vec2::new(0.5, 0.5)), 0.0);
+    }
+}

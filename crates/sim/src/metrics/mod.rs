@@ -1,0 +1,1 @@
+//! nuPlan closed-loop metrics (in progress).

@@ -1,0 +1,338 @@
+//! The native scenario format: a versioned serde document holding the map,
+//! the agents with their recordings, the ego's start, the expert, the route,
+//! the points of interest and free-form metadata.
+//!
+//! Loading never panics: syntax and type errors come back with the JSON path
+//! of the offending value (`map.lanes[3].centerline: needs at least 2
+//! points, got 1`), semantic errors likewise.
+
+use crate::agent::{AgentSpec, AgentState};
+use crate::ego::{EgoState, VehicleParams};
+use crate::lane_graph::{LaneGraph, LaneId, MapError, MapSpec};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The scenario format version this build reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Simulation step (s), nuPlan's 10 Hz.
+pub const DT: f64 = 0.1;
+
+/// A named place along the road, e.g. "pharmacy" or "bus stop".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointOfInterest {
+    /// Name used by instructions and the DSL (`dist_to("pharmacy")`).
+    pub name: String,
+    /// The lane the place is beside (usually the rightmost).
+    pub lane: LaneId,
+    /// Arc length along that lane (m).
+    pub s: f64,
+}
+
+/// The ego's configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EgoSpec {
+    /// Initial state (rear-axle pose).
+    pub initial: EgoState,
+    /// Vehicle parameters; the Pacifica when omitted.
+    #[serde(default)]
+    pub vehicle: VehicleParams,
+}
+
+/// A complete scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Format version; must equal [`FORMAT_VERSION`].
+    pub version: u32,
+    /// Scenario name, unique within a dataset.
+    pub name: String,
+    /// The map.
+    pub map: MapSpec,
+    /// The ego.
+    pub ego: EgoSpec,
+    /// Traffic.
+    #[serde(default)]
+    pub agents: Vec<AgentSpec>,
+    /// The expert's (logged or reference) ego trajectory, rear-axle states at
+    /// 0.1 s from step 0.
+    #[serde(default)]
+    pub expert: Option<Vec<AgentState>>,
+    /// The route as a lane sequence; empty means "follow successors".
+    #[serde(default)]
+    pub route: Vec<LaneId>,
+    /// Duration (s).
+    pub duration: f64,
+    /// Named places.
+    #[serde(default)]
+    pub pois: Vec<PointOfInterest>,
+    /// Free-form metadata: generator seed and version, source, tags.
+    #[serde(default)]
+    pub metadata: BTreeMap<String, serde_json::Value>,
+}
+
+/// Why a scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Not valid JSON, or a value of the wrong shape.
+    #[error("{path}: {message}")]
+    Syntax {
+        /// JSON path of the value (`.` when at the top).
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Well-formed but inconsistent.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// JSON path of the value.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl ScenarioError {
+    fn invalid(path: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Invalid {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl Scenario {
+    /// Parses and validates a scenario from JSON text.
+    pub fn from_json_str(text: &str) -> Result<Self, ScenarioError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let scenario: Scenario =
+            serde_path_to_error::deserialize(de).map_err(|e| ScenarioError::Syntax {
+                path: e.path().to_string(),
+                message: e.inner().to_string(),
+            })?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Reads, parses and validates a scenario file. Errors name the file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_json_str(&text).map_err(|e| match e {
+            ScenarioError::Syntax { path: p, message } => ScenarioError::Syntax {
+                path: format!("{}: {p}", path.display()),
+                message,
+            },
+            ScenarioError::Invalid { path: p, message } => ScenarioError::Invalid {
+                path: format!("{}: {p}", path.display()),
+                message,
+            },
+            io => io,
+        })
+    }
+
+    /// Serializes to pretty JSON (stable field order, so regeneration is
+    /// byte-identical).
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).expect("scenarios always serialize") + "\n"
+    }
+
+    /// Number of simulation steps in the horizon.
+    pub fn steps(&self) -> u32 {
+        (self.duration / DT).round() as u32
+    }
+
+    /// Builds the lane graph.
+    pub fn build_map(&self) -> Result<LaneGraph, ScenarioError> {
+        LaneGraph::new(self.map.clone())
+            .map_err(|e: MapError| ScenarioError::invalid("map", e.to_string()))
+    }
+
+    /// Checks the invariants serde cannot express. Returns the first error.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if self.version != FORMAT_VERSION {
+            return Err(ScenarioError::invalid(
+                "version",
+                format!(
+                    "unsupported format version {}, this build reads {FORMAT_VERSION}",
+                    self.version
+                ),
+            ));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
+            return Err(ScenarioError::invalid(
+                "duration",
+                format!("must be in (0, 3600] s, got {}", self.duration),
+            ));
+        }
+        let map = self.build_map()?;
+        let ego = &self.ego.initial;
+        for (field, value) in [
+            ("x", ego.pose.x),
+            ("y", ego.pose.y),
+            ("heading", ego.pose.heading),
+            ("v", ego.v),
+        ] {
+            if !value.is_finite() {
+                return Err(ScenarioError::invalid(
+                    format!("ego.initial.{field}"),
+                    "must be finite",
+                ));
+            }
+        }
+        let mut ids = std::collections::HashSet::new();
+        for (i, a) in self.agents.iter().enumerate() {
+            if !ids.insert(a.id) {
+                return Err(ScenarioError::invalid(
+                    format!("agents[{i}].id"),
+                    format!("duplicate agent id {}", a.id),
+                ));
+            }
+            for (field, value) in [("length", a.length), ("width", a.width)] {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(ScenarioError::invalid(
+                        format!("agents[{i}].{field}"),
+                        format!("must be a positive finite number, got {value}"),
+                    ));
+                }
+            }
+            if a.recording.states.is_empty() {
+                return Err(ScenarioError::invalid(
+                    format!("agents[{i}].recording.states"),
+                    "needs at least 1 state",
+                ));
+            }
+            if let Some(k) = a.recording.states.iter().position(|s| {
+                !(s.pose.x.is_finite()
+                    && s.pose.y.is_finite()
+                    && s.pose.heading.is_finite()
+                    && s.v.is_finite())
+            }) {
+                return Err(ScenarioError::invalid(
+                    format!("agents[{i}].recording.states[{k}]"),
+                    "must be finite",
+                ));
+            }
+        }
+        for (i, lane) in self.route.iter().enumerate() {
+            if map.get(*lane).is_none() {
+                return Err(ScenarioError::invalid(
+                    format!("route[{i}]"),
+                    format!("unknown {lane}"),
+                ));
+            }
+        }
+        for (i, poi) in self.pois.iter().enumerate() {
+            let Some(lane) = map.get(poi.lane) else {
+                return Err(ScenarioError::invalid(
+                    format!("pois[{i}].lane"),
+                    format!("unknown {}", poi.lane),
+                ));
+            };
+            if poi.name.trim().is_empty() {
+                return Err(ScenarioError::invalid(
+                    format!("pois[{i}].name"),
+                    "is empty",
+                ));
+            }
+            if !(poi.s.is_finite() && poi.s >= 0.0 && poi.s <= lane.length()) {
+                return Err(ScenarioError::invalid(
+                    format!("pois[{i}].s"),
+                    format!("must lie on the lane, in [0, {:.1}] m", lane.length()),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Pose;
+    use crate::lane_graph::straight_road;
+
+    fn minimal() -> Scenario {
+        Scenario {
+            version: FORMAT_VERSION,
+            name: "t".into(),
+            map: straight_road(2, 3.5, 200.0, 20.0),
+            ego: EgoSpec {
+                initial: EgoState::at(Pose::new(10.0, 0.0, 0.0), 10.0),
+                vehicle: VehicleParams::PACIFICA,
+            },
+            agents: vec![],
+            expert: None,
+            route: vec![],
+            duration: 15.0,
+            pois: vec![PointOfInterest {
+                name: "pharmacy".into(),
+                lane: LaneId(0),
+                s: 150.0,
+            }],
+            metadata: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn round_trip_through_json() {
+        let s = minimal();
+        let text = s.to_json_string();
+        let back = Scenario::from_json_str(&text).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(back.to_json_string(), text);
+        assert_eq!(back.steps(), 150);
+    }
+
+    #[test]
+    fn short_centerline_is_reported_with_its_path() {
+        let mut v: serde_json::Value = serde_json::from_str(&minimal().to_json_string()).unwrap();
+        v["map"]["lanes"][1]["centerline"] = serde_json::json!([[0.0, 0.0]]);
+        let err = Scenario::from_json_str(&v.to_string()).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("map.lanes[1].centerline: needs at least 2 points, got 1"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn semantic_errors_name_the_field() {
+        let mut s = minimal();
+        s.pois[0].lane = LaneId(7);
+        let err = Scenario::from_json_str(&s.to_json_string()).unwrap_err();
+        assert_eq!(err.to_string(), "pois[0].lane: unknown lane 7");
+        let mut s = minimal();
+        s.version = 99;
+        let err = Scenario::from_json_str(&s.to_json_string()).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("version: unsupported format version 99")
+        );
+        let mut s = minimal();
+        s.map.lanes[0].left = Some(LaneId(5));
+        let err = Scenario::from_json_str(&s.to_json_string()).unwrap_err();
+        assert_eq!(err.to_string(), "map: lanes[0].left: unknown lane id 5");
+    }
+
+    #[test]
+    fn garbage_is_an_error_not_a_panic() {
+        for text in ["", "{", "[]", "{\"version\": \"one\"}", "null"] {
+            assert!(Scenario::from_json_str(text).is_err(), "{text:?}");
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! End-to-end tests for point live in tests/.
