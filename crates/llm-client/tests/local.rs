@@ -68,4 +68,5 @@ async fn local_llama_server_answers_within_json_schema() {
     // Temperature 0: the same request gives the same text.
     let again = backend.chat(&req).await.unwrap();
     assert_eq!(again.text, reply.text);
+    eprintln!("second local request: {} ms", again.latency_ms);
 }

@@ -33,12 +33,31 @@ impl AgentKind {
 }
 
 /// An agent's state at one step: box-centre pose and speed along its heading.
+///
+/// Serialized compactly as `[x, y, heading, v]`, since recordings dominate
+/// scenario files.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "[f64; 4]", into = "[f64; 4]")]
 pub struct AgentState {
     /// Box-centre pose.
     pub pose: Pose,
     /// Speed along the heading (m/s).
     pub v: f64,
+}
+
+impl From<[f64; 4]> for AgentState {
+    fn from([x, y, heading, v]: [f64; 4]) -> Self {
+        Self {
+            pose: Pose::new(x, y, heading),
+            v,
+        }
+    }
+}
+
+impl From<AgentState> for [f64; 4] {
+    fn from(s: AgentState) -> Self {
+        [s.pose.x, s.pose.y, s.pose.heading, s.v]
+    }
 }
 
 /// A time-indexed recording: `states[k]` is the state at step

@@ -145,9 +145,14 @@ impl Scenario {
         })
     }
 
-    /// Serializes to pretty JSON (stable field order, so regeneration is
-    /// byte-identical).
+    /// Serializes to compact JSON with a trailing newline. Field order is
+    /// fixed, so regeneration is byte-identical.
     pub fn to_json_string(&self) -> String {
+        serde_json::to_string(self).expect("scenarios always serialize") + "\n"
+    }
+
+    /// Serializes to indented JSON, for reading.
+    pub fn to_json_pretty(&self) -> String {
         serde_json::to_string_pretty(self).expect("scenarios always serialize") + "\n"
     }
 
