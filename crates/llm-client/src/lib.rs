@@ -59,7 +59,10 @@ pub mod error;
 pub mod local;
 pub mod message;
 pub mod openai;
+pub mod oracle;
 pub mod retry;
+pub mod rules;
+pub mod scene_text;
 
 pub use backend::{BackendInfo, LlmBackend};
 pub use cache::{CacheEntry, Recording, Replay, cache_key};

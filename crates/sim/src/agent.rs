@@ -78,9 +78,11 @@ impl Recording {
         step.checked_sub(self.start_step)
             .and_then(|k| self.states.get(k as usize))
     }
-    /// One past the last recorded step.
+    /// One past the last recorded step (saturating at `u32::MAX`, so a
+    /// hostile `start_step` cannot overflow).
     pub fn end_step(&self) -> u32 {
-        self.start_step + self.states.len() as u32
+        let len = u32::try_from(self.states.len()).unwrap_or(u32::MAX);
+        self.start_step.saturating_add(len)
     }
 }
 

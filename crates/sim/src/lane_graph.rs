@@ -258,6 +258,15 @@ impl LaneGraph {
                     });
                 }
             }
+            if let (Some(l), Some(r)) = (lane.left, lane.right)
+                && l == r
+            {
+                return Err(MapError::BadNeighbour {
+                    index,
+                    field: "right",
+                    why: format!("{r} is both the left and the right neighbour"),
+                });
+            }
             if lane.left == Some(lane.id) || lane.right == Some(lane.id) {
                 return Err(MapError::BadNeighbour {
                     index,
@@ -268,6 +277,28 @@ impl LaneGraph {
                     },
                     why: "a lane cannot be its own neighbour".into(),
                 });
+            }
+        }
+        // Neighbour links must be symmetric: `a.left = b` exactly when
+        // `b.right = a`, or lane indices would depend on where one starts.
+        for (index, lane) in lanes.iter().enumerate() {
+            for (field, other, back) in
+                [("left", lane.left, "right"), ("right", lane.right, "left")]
+            {
+                let Some(other) = other else { continue };
+                let o = &lanes[by_id[&other]];
+                let back_link = if back == "right" { o.right } else { o.left };
+                if back_link != Some(lane.id) {
+                    return Err(MapError::BadNeighbour {
+                        index,
+                        field,
+                        why: format!(
+                            "{} has {other} as {field} neighbour, but {other}.{back} is {}",
+                            lane.id,
+                            back_link.map_or("none".to_string(), |b| b.0.to_string()),
+                        ),
+                    });
+                }
             }
         }
         let polygons: Vec<Polygon> = lanes.iter().map(Lane::polygon).collect();
@@ -335,6 +366,13 @@ impl LaneGraph {
     /// lookups are always valid.
     pub fn lane(&self, id: LaneId) -> &Lane {
         &self.lanes[self.by_id[&id]]
+    }
+
+    /// Where lane `id` sits in [`LaneGraph::lanes`] (its storage position,
+    /// not its lane index across the road), if it exists. Lets hot loops
+    /// keep per-lane data in a `Vec` instead of a map keyed by id.
+    pub fn position(&self, id: LaneId) -> Option<usize> {
+        self.by_id.get(&id).copied()
     }
 
     /// The lane with id `id`, if it exists.

@@ -172,7 +172,7 @@ impl Polyline {
             let ab = self.points[i + 1] - a;
             let len2 = ab.norm_squared();
             let mut t = (p - a).dot(&ab) / len2;
-            if !(i == 0 && t < 0.0) && !(i == n - 1 && t > 1.0) {
+            if !((i == 0 && t < 0.0) || (i == n - 1 && t > 1.0)) {
                 t = t.clamp(0.0, 1.0);
             }
             let q = a + ab * t;

@@ -8,6 +8,7 @@
 
 use crate::agent::{AgentSpec, AgentState};
 use crate::ego::{EgoState, VehicleParams};
+use crate::idm::IdmParams;
 use crate::lane_graph::{LaneGraph, LaneId, MapError, MapSpec};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -118,7 +119,7 @@ impl Scenario {
         let de = &mut serde_json::Deserializer::from_str(text);
         let scenario: Scenario =
             serde_path_to_error::deserialize(de).map_err(|e| ScenarioError::Syntax {
-                path: e.path().to_string(),
+                path: tidy_path(&e.path().to_string()),
                 message: e.inner().to_string(),
             })?;
         scenario.validate()?;
@@ -199,6 +200,19 @@ impl Scenario {
                 ));
             }
         }
+        for (field, value) in [
+            ("a", ego.a),
+            ("steer", ego.steer),
+            ("steer_rate", ego.steer_rate),
+        ] {
+            if !value.is_finite() {
+                return Err(ScenarioError::invalid(
+                    format!("ego.initial.{field}"),
+                    "must be finite",
+                ));
+            }
+        }
+        validate_vehicle(&self.ego.vehicle)?;
         let mut ids = std::collections::HashSet::new();
         for (i, a) in self.agents.iter().enumerate() {
             if !ids.insert(a.id) {
@@ -221,14 +235,35 @@ impl Scenario {
                     "needs at least 1 state",
                 ));
             }
-            if let Some(k) = a.recording.states.iter().position(|s| {
-                !(s.pose.x.is_finite()
-                    && s.pose.y.is_finite()
-                    && s.pose.heading.is_finite()
-                    && s.v.is_finite())
-            }) {
+            if let Some(k) = a.recording.states.iter().position(|s| !state_is_finite(s)) {
                 return Err(ScenarioError::invalid(
                     format!("agents[{i}].recording.states[{k}]"),
+                    "must be finite",
+                ));
+            }
+            if u64::from(a.recording.start_step) + a.recording.states.len() as u64
+                > u64::from(u32::MAX)
+            {
+                return Err(ScenarioError::invalid(
+                    format!("agents[{i}].recording.start_step"),
+                    format!(
+                        "{} plus {} states overflows the step counter",
+                        a.recording.start_step,
+                        a.recording.states.len()
+                    ),
+                ));
+            }
+            if let Some(idm) = &a.idm {
+                validate_idm(idm, &format!("agents[{i}].idm"))?;
+            }
+        }
+        if let Some(expert) = &self.expert {
+            if expert.is_empty() {
+                return Err(ScenarioError::invalid("expert", "needs at least 1 state"));
+            }
+            if let Some(k) = expert.iter().position(|s| !state_is_finite(s)) {
+                return Err(ScenarioError::invalid(
+                    format!("expert[{k}]"),
                     "must be finite",
                 ));
             }
@@ -263,6 +298,95 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// serde_path_to_error writes `?` for a position it cannot name (between
+/// the keys of an object, e.g. at a missing comma); report the enclosing
+/// value instead, `.` at the top.
+fn tidy_path(path: &str) -> String {
+    let mut p = path;
+    while let Some(rest) = p.strip_suffix(".?") {
+        p = rest;
+    }
+    if p == "?" || p.is_empty() {
+        ".".to_string()
+    } else {
+        p.to_string()
+    }
+}
+
+fn state_is_finite(s: &AgentState) -> bool {
+    s.pose.x.is_finite() && s.pose.y.is_finite() && s.pose.heading.is_finite() && s.v.is_finite()
+}
+
+/// Vehicle parameters the bicycle model can integrate: positive sizes,
+/// non-negative lags and a steering limit in (0, π/2).
+fn validate_vehicle(p: &VehicleParams) -> Result<(), ScenarioError> {
+    for (field, value) in [
+        ("wheelbase", p.wheelbase),
+        ("length", p.length),
+        ("width", p.width),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(ScenarioError::invalid(
+                format!("ego.vehicle.{field}"),
+                format!("must be a positive finite number, got {value}"),
+            ));
+        }
+    }
+    if !p.rear_axle_to_center.is_finite() {
+        return Err(ScenarioError::invalid(
+            "ego.vehicle.rear_axle_to_center",
+            "must be finite",
+        ));
+    }
+    for (field, value) in [
+        ("accel_time_constant", p.accel_time_constant),
+        ("steer_time_constant", p.steer_time_constant),
+    ] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(ScenarioError::invalid(
+                format!("ego.vehicle.{field}"),
+                format!("must be a non-negative finite number, got {value}"),
+            ));
+        }
+    }
+    if !(p.max_steer > 0.0 && p.max_steer < std::f64::consts::FRAC_PI_2) {
+        return Err(ScenarioError::invalid(
+            "ego.vehicle.max_steer",
+            format!("must be in (0, π/2) rad, got {}", p.max_steer),
+        ));
+    }
+    Ok(())
+}
+
+/// IDM parameters that give finite accelerations.
+fn validate_idm(p: &IdmParams, path: &str) -> Result<(), ScenarioError> {
+    for (field, value, strict) in [
+        ("min_gap", p.min_gap, false),
+        ("headway", p.headway, false),
+        ("max_accel", p.max_accel, true),
+        ("comfortable_decel", p.comfortable_decel, true),
+        ("exponent", p.exponent, true),
+    ] {
+        let ok = value.is_finite() && if strict { value > 0.0 } else { value >= 0.0 };
+        if !ok {
+            let what = if strict { "positive" } else { "non-negative" };
+            return Err(ScenarioError::invalid(
+                format!("{path}.{field}"),
+                format!("must be a {what} finite number, got {value}"),
+            ));
+        }
+    }
+    if let Some(v) = p.target_speed
+        && !(v.is_finite() && v >= 0.0)
+    {
+        return Err(ScenarioError::invalid(
+            format!("{path}.target_speed"),
+            format!("must be a non-negative finite number, got {v}"),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

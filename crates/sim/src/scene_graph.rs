@@ -133,9 +133,10 @@ pub struct SceneGraph {
     pub right: Option<LaneView>,
     /// Lanes across the road at the ego (0 off the map).
     pub lane_count: usize,
-    /// Speed limit at the ego (m/s); the last known one off the map.
+    /// Speed limit at the ego (m/s); 0 off the map.
     pub speed_limit: f64,
-    /// Distance to the end of the lane, following unique successors (m).
+    /// Distance from the ego's box centre to the end of its lane, following
+    /// unique successors (m); 0 off the map.
     pub dist_to_lane_end: f64,
     /// Points of interest, nearest first by absolute distance.
     pub pois: Vec<PoiView>,
@@ -237,16 +238,15 @@ impl SceneGraph {
                 half_w,
                 left_w,
                 right_w,
-            ) {
-                if let Some(v) = slots[slot].as_mut() {
-                    let entry = match side {
-                        Side::Front => &mut v.lead,
-                        Side::Rear => &mut v.rear,
-                    };
-                    let closer = entry.as_ref().is_none_or(|e| rel.gap < e.gap);
-                    if closer {
-                        *entry = Some(rel);
-                    }
+            ) && let Some(v) = slots[slot].as_mut()
+            {
+                let entry = match side {
+                    Side::Front => &mut v.lead,
+                    Side::Rear => &mut v.rear,
+                };
+                let closer = entry.as_ref().is_none_or(|e| rel.gap < e.gap);
+                if closer {
+                    *entry = Some(rel);
                 }
             }
         }
@@ -270,12 +270,9 @@ impl SceneGraph {
         let mut poi_views: Vec<PoiView> = pois
             .iter()
             .filter_map(|p| {
-                let poi_lane = map.get(p.lane)?;
-                let at = poi_lane.centerline.point_at(p.s);
-                let proj = lane.centerline.project(at);
                 Some(PoiView {
                     name: p.name.clone(),
-                    distance: proj.s - ego_s,
+                    distance: poi_distance(map, lane, ego_s, center.position(), p)?,
                     lane_index: map.lane_index(p.lane),
                 })
             })
@@ -301,6 +298,116 @@ impl SceneGraph {
             pois: poi_views,
         }
     }
+}
+
+/// How many lanes deep, and how far (m), the POI search walks the topology.
+const POI_SEARCH_DEPTH: usize = 16;
+const POI_SEARCH_RANGE: f64 = 5000.0;
+
+/// Whether `target` is `lane` or one of its same-direction neighbours.
+fn on_same_road(map: &LaneGraph, lane: LaneId, target: LaneId) -> bool {
+    lane == target
+        || map.chain(lane, true).any(|n| n == target)
+        || map.chain(lane, false).any(|n| n == target)
+}
+
+/// Along-route distance from the ego's box centre (arc length `ego_s` on
+/// `lane`, world position `center`) to `poi`.
+///
+/// A POI beside the ego's road section (its lane or a neighbour) is
+/// projected onto the ego's lane. Otherwise the lane graph is walked
+/// breadth-first, forward through successors and then backward through
+/// predecessors, first from the ego's own lane and only then from its
+/// neighbours; the first road section found that holds the POI's lane gives
+/// the distance: the arc length driven to that section's start plus the
+/// POI's position projected onto the lane reached. Curves after the ego's
+/// lane are thus measured along the road, not as the crow flies. A POI that
+/// cannot be reached either way falls back to the projection.
+fn poi_distance(
+    map: &LaneGraph,
+    lane: &crate::lane_graph::Lane,
+    ego_s: f64,
+    center: crate::geometry::Vec2,
+    poi: &PointOfInterest,
+) -> Option<f64> {
+    let poi_lane = map.get(poi.lane)?;
+    let at = poi_lane.centerline.point_at(poi.s);
+    if on_same_road(map, lane.id, poi.lane) {
+        return Some(lane.centerline.project(at).s - ego_s);
+    }
+    let section: Vec<LaneId> = std::iter::once(lane.id)
+        .chain(map.chain(lane.id, true))
+        .chain(map.chain(lane.id, false))
+        .collect();
+    for starts in [&section[..1], &section[..]] {
+        for forward in [true, false] {
+            if let Some(d) = search_poi(
+                map, &section, starts, lane.id, ego_s, center, at, poi.lane, forward,
+            ) {
+                return Some(d);
+            }
+        }
+    }
+    Some(lane.centerline.project(at).s - ego_s)
+}
+
+/// One breadth-first walk of [`poi_distance`] from the lanes `starts`.
+#[allow(clippy::too_many_arguments)]
+fn search_poi(
+    map: &LaneGraph,
+    section: &[LaneId],
+    starts: &[LaneId],
+    ego_lane: LaneId,
+    ego_s: f64,
+    center: crate::geometry::Vec2,
+    at: crate::geometry::Vec2,
+    target: LaneId,
+    forward: bool,
+) -> Option<f64> {
+    // (lane, signed distance from the ego to that lane's start).
+    let mut frontier: Vec<(LaneId, f64)> = Vec::new();
+    for &id in starts {
+        let l = map.lane(id);
+        let s = if id == ego_lane {
+            ego_s
+        } else {
+            l.centerline.project(center).s
+        };
+        if forward {
+            frontier.extend(l.successors.iter().map(|&n| (n, l.length() - s)));
+        } else {
+            frontier.extend(l.predecessors.iter().map(|&n| (n, -s)));
+        }
+    }
+    let mut visited: Vec<LaneId> = section.to_vec();
+    for _ in 0..POI_SEARCH_DEPTH {
+        let mut next = Vec::new();
+        for (id, offset) in frontier {
+            if visited.contains(&id) || offset.abs() > POI_SEARCH_RANGE {
+                continue;
+            }
+            visited.push(id);
+            let l = map.lane(id);
+            if on_same_road(map, id, target) {
+                let s = l.centerline.project(at).s;
+                return Some(if forward {
+                    offset + s
+                } else {
+                    offset - l.length() + s
+                });
+            }
+            if forward {
+                next.extend(l.successors.iter().map(|&n| (n, offset + l.length())));
+            } else {
+                next.extend(l.predecessors.iter().map(|&n| (n, offset - l.length())));
+            }
+        }
+        if next.is_empty() {
+            break;
+        }
+        frontier = next;
+    }
+    None
 }
 
 /// Places one agent relative to the ego: (slot index, relation, side).

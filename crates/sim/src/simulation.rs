@@ -9,7 +9,7 @@ use crate::agent::{AgentPolicy, AgentSpec, AgentState, TrackedAgent};
 use crate::ego::{EgoCommand, EgoState, KinematicBicycle, VehicleParams};
 use crate::geometry::{Pose, wrap_angle};
 use crate::idm::IdmParams;
-use crate::lane_graph::{LaneGraph, LaneId};
+use crate::lane_graph::LaneGraph;
 use crate::scenario::{DT, Scenario, ScenarioError};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -23,8 +23,9 @@ pub enum TrafficMode {
     AsRecorded,
     /// Every agent replays its log (nuPlan CLS-NR).
     NonReactive,
-    /// Every moving vehicle is driven by IDM from its first state (CLS-R);
-    /// static objects and vulnerable road users replay.
+    /// Every vehicle (car or truck) is driven by IDM from its first state,
+    /// as in nuPlan CLS-R (parked ones included); static objects and
+    /// vulnerable road users replay.
     Reactive,
 }
 
@@ -54,18 +55,16 @@ pub struct History {
     pub commands: Vec<EgoCommand>,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 enum Motion {
-    /// Waiting for its recording to start, or gone.
+    /// Waiting for its recording to start.
     Absent,
+    /// Replaying its recording.
     Replay,
-    /// Lane-following with IDM.
-    Idm {
-        lane: LaneId,
-        s: f64,
-        d: f64,
-    },
-    /// Left the map.
+    /// Lane-following with IDM; `lane` is the lane's position in
+    /// [`LaneGraph::lanes`].
+    Idm { lane: usize, s: f64, d: f64 },
+    /// Gone: its log ended or it drove off the end of the map.
     Exited,
 }
 
@@ -74,8 +73,18 @@ struct AgentRuntime {
     spec_index: usize,
     policy: AgentPolicy,
     idm: IdmParams,
+    half_length: f64,
     state: AgentState,
     motion: Motion,
+}
+
+/// Something that can lead an IDM agent: its centre's arc length on a lane,
+/// half its length and its speed along the lane.
+#[derive(Debug, Clone, Copy)]
+struct Occupant {
+    s: f64,
+    half_length: f64,
+    v: f64,
 }
 
 /// The simulator.
@@ -88,16 +97,24 @@ pub struct Simulation {
     ego: EgoState,
     agents: Vec<AgentRuntime>,
     history: History,
+    /// Per lane (by position in the map), the first successor's position.
+    first_successor: Vec<Option<usize>>,
+    /// Per lane (by position), the occupants sorted by `s`; reused between
+    /// ticks so stepping does not allocate a map per tick.
+    occupancy: Vec<Vec<Occupant>>,
 }
 
 /// Lateral offset relaxation time constant for IDM agents (s).
 const LATERAL_RELAX: f64 = 2.0;
 /// How far IDM agents look for a leader along successors (m).
 const LEADER_LOOKAHEAD: f64 = 150.0;
+/// How far from a centerline an agent may be to be put on that lane (m).
+const SNAP_DISTANCE: f64 = 3.0;
 
 impl Simulation {
     /// Starts a run of `scenario` on `map` (built from the scenario; shared
-    /// between runs).
+    /// between runs). The scenario should have passed
+    /// [`Scenario::validate`]; agents without recorded states never appear.
     pub fn new(scenario: Arc<Scenario>, map: Arc<LaneGraph>, mode: TrafficMode) -> Self {
         let agents = scenario
             .agents
@@ -114,11 +131,21 @@ impl Simulation {
                     spec_index: i,
                     policy,
                     idm: a.idm.unwrap_or_default(),
-                    state: a.recording.states[0],
+                    half_length: a.length / 2.0,
+                    state: a.recording.states.first().copied().unwrap_or(AgentState {
+                        pose: Pose::new(0.0, 0.0, 0.0),
+                        v: 0.0,
+                    }),
                     motion: Motion::Absent,
                 }
             })
             .collect();
+        let first_successor = map
+            .lanes()
+            .iter()
+            .map(|l| l.successors.first().and_then(|&n| map.position(n)))
+            .collect();
+        let occupancy = vec![Vec::new(); map.lanes().len()];
         let mut sim = Self {
             model: KinematicBicycle::new(scenario.ego.vehicle),
             ego: scenario.ego.initial,
@@ -132,6 +159,8 @@ impl Simulation {
             scenario,
             step: 0,
             agents,
+            first_successor,
+            occupancy,
         };
         sim.activate_agents();
         let obs = sim.observation();
@@ -139,8 +168,9 @@ impl Simulation {
         sim
     }
 
-    /// Loads a scenario file and starts a run of it.
+    /// Validates a scenario, builds its map and starts a run of it.
     pub fn from_scenario(scenario: Scenario, mode: TrafficMode) -> Result<Self, ScenarioError> {
+        scenario.validate()?;
         let map = Arc::new(scenario.build_map()?);
         Ok(Self::new(Arc::new(scenario), map, mode))
     }
@@ -198,7 +228,8 @@ impl Simulation {
         self.history
     }
 
-    /// Advances the world by one tick under `cmd`; returns the new observation.
+    /// Advances the world by one tick under `cmd`; returns the new
+    /// observation. Non-finite command components are replaced by 0.
     pub fn step(&mut self, cmd: EgoCommand) -> &Observation {
         let cmd = EgoCommand {
             accel: if cmd.accel.is_finite() {
@@ -226,188 +257,214 @@ impl Simulation {
         &self.scenario.agents[a.spec_index]
     }
 
-    /// Brings agents whose recording covers the current step into the world,
-    /// and hands replayed agents over or removes them when their log ends.
+    /// Brings agents whose recording starts at the current step into the
+    /// world, and puts IDM agents that were off the lanes onto a lane as
+    /// soon as their recording reaches one. Log ends are handled where the
+    /// agents move, in [`Simulation::advance_agents`].
     fn activate_agents(&mut self) {
         let step = self.step;
         for i in 0..self.agents.len() {
-            let spec = &self.scenario.agents[self.agents[i].spec_index];
-            let recorded = spec.recording.at(step).copied();
-            let policy = self.agents[i].policy;
-            let motion = self.agents[i].motion.clone();
-            let next = match (policy, motion, recorded) {
-                (_, Motion::Exited, _) => Motion::Exited,
-                (AgentPolicy::Idm, Motion::Idm { .. }, _) => continue,
-                (AgentPolicy::Idm, _, Some(st)) => {
+            let a = &self.agents[i];
+            let next = match (a.policy, a.motion) {
+                (_, Motion::Exited | Motion::Idm { .. }) => continue,
+                (AgentPolicy::Idm, Motion::Absent | Motion::Replay) => {
+                    let recorded = self.scenario.agents[a.spec_index].recording.at(step);
+                    let Some(&st) = recorded else { continue };
                     self.agents[i].state = st;
-                    self.idm_motion_from(&st)
+                    // Off the lanes there is nothing to follow: replay.
+                    self.idm_motion_from(&st).unwrap_or(Motion::Replay)
                 }
-                (AgentPolicy::Idm, m, None) => m,
-                (_, Motion::Idm { .. }, _) => continue,
-                (_, _, Some(st)) => {
+                (_, Motion::Absent) => {
+                    let recorded = self.scenario.agents[a.spec_index].recording.at(step);
+                    let Some(&st) = recorded else { continue };
                     self.agents[i].state = st;
                     Motion::Replay
                 }
-                (AgentPolicy::LogThenIdm, Motion::Replay, None) => {
-                    let st = self.agents[i].state;
-                    self.idm_motion_from(&st)
-                }
-                (_, Motion::Replay, None) if step >= spec.recording.end_step() => Motion::Exited,
-                (_, m, None) => m,
+                (_, Motion::Replay) => continue,
             };
             self.agents[i].motion = next;
         }
     }
 
-    fn idm_motion_from(&self, st: &AgentState) -> Motion {
-        match self.map.nearest_lane(&st.pose, 3.0) {
-            Some(hit) => Motion::Idm {
-                lane: hit.lane,
-                s: hit.frenet.s,
-                d: hit.frenet.d,
-            },
-            // Off the lanes: nothing to follow, keep replaying what we have.
-            None => Motion::Replay,
+    /// Puts a state on the lane it drives along: the nearest lane within
+    /// [`SNAP_DISTANCE`] whose direction agrees with the heading (within
+    /// 90°). `None` when there is none.
+    fn idm_motion_from(&self, st: &AgentState) -> Option<Motion> {
+        let hit = self.map.nearest_lane(&st.pose, SNAP_DISTANCE)?;
+        if hit.frenet.heading_error.abs() > std::f64::consts::FRAC_PI_2 {
+            return None;
         }
+        Some(Motion::Idm {
+            lane: self.map.position(hit.lane)?,
+            s: hit.frenet.s,
+            d: hit.frenet.d,
+        })
     }
 
-    /// (lane, s, half length, speed) of every object that can lead an IDM
-    /// agent, sorted per lane by s.
-    fn occupancy(&self) -> std::collections::HashMap<LaneId, Vec<(f64, f64, f64)>> {
-        let mut occ: std::collections::HashMap<LaneId, Vec<(f64, f64, f64)>> =
-            std::collections::HashMap::new();
+    /// Fills `occ` (per lane position) with every object that can lead an
+    /// IDM agent, sorted per lane by `s`.
+    fn fill_occupancy(&self, occ: &mut [Vec<Occupant>]) {
+        for list in occ.iter_mut() {
+            list.clear();
+        }
         for a in &self.agents {
-            let spec = self.spec(a);
             match a.motion {
                 Motion::Idm { lane, s, .. } => {
-                    occ.entry(lane)
-                        .or_default()
-                        .push((s, spec.length / 2.0, a.state.v));
+                    occ[lane].push(Occupant {
+                        s,
+                        half_length: a.half_length,
+                        v: a.state.v,
+                    });
                 }
                 Motion::Replay => {
-                    if let Some(hit) = self.map.lane_at(&a.state.pose) {
-                        occ.entry(hit.lane).or_default().push((
-                            hit.frenet.s,
-                            spec.length / 2.0,
-                            a.state.v * hit.frenet.heading_error.cos(),
-                        ));
+                    if let Some(hit) = self.map.lane_at(&a.state.pose)
+                        && let Some(lane) = self.map.position(hit.lane)
+                    {
+                        occ[lane].push(Occupant {
+                            s: hit.frenet.s,
+                            half_length: a.half_length,
+                            v: a.state.v * hit.frenet.heading_error.cos(),
+                        });
                     }
                 }
-                _ => {}
+                Motion::Absent | Motion::Exited => {}
             }
         }
         // The ego counts in every lane its box centre or front corners are in.
         let params = &self.scenario.ego.vehicle;
         let ego_box = self.ego.bounding_box(params);
         let corners = ego_box.corners();
-        let mut ego_lanes: Vec<LaneId> = Vec::new();
+        let mut ego_lanes: [Option<usize>; 6] = [None; 6];
+        let mut n = 0;
         for p in [ego_box.center.position(), corners[0], corners[3]] {
             for hit in self.map.lanes_at(p) {
-                if !ego_lanes.contains(&hit.lane) {
-                    ego_lanes.push(hit.lane);
+                let Some(lane) = self.map.position(hit.lane) else {
+                    continue;
+                };
+                if n < ego_lanes.len() && !ego_lanes[..n].contains(&Some(lane)) {
+                    ego_lanes[n] = Some(lane);
+                    n += 1;
                 }
             }
         }
-        for lane in ego_lanes {
-            let f = self.map.lane(lane).to_frenet(&ego_box.center);
-            occ.entry(lane).or_default().push((
-                f.s,
-                params.length / 2.0,
-                self.ego.v * f.heading_error.cos(),
-            ));
+        for lane in ego_lanes[..n].iter().flatten() {
+            let f = self.map.lanes()[*lane].to_frenet(&ego_box.center);
+            occ[*lane].push(Occupant {
+                s: f.s,
+                half_length: params.length / 2.0,
+                v: self.ego.v * f.heading_error.cos(),
+            });
         }
-        for v in occ.values_mut() {
-            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for list in occ.iter_mut() {
+            if list.len() > 1 {
+                list.sort_by(|a, b| a.s.total_cmp(&b.s));
+            }
         }
-        occ
     }
 
     /// Gap and speed of the nearest object ahead of (lane, s) within the
     /// lookahead, following first successors.
     fn leader(
         &self,
-        occ: &std::collections::HashMap<LaneId, Vec<(f64, f64, f64)>>,
-        lane: LaneId,
+        occ: &[Vec<Occupant>],
+        lane: usize,
         s: f64,
         half_len: f64,
     ) -> Option<(f64, f64)> {
         let mut offset = 0.0;
         let mut cur = lane;
         for _ in 0..8 {
-            if let Some(list) = occ.get(&cur) {
-                let found = list.iter().find(|(os, _, _)| *os + offset > s + 1e-6);
-                if let Some(&(os, oh, ov)) = found {
-                    return Some((os + offset - s - oh - half_len, ov));
-                }
+            let list = &occ[cur];
+            let k = list.partition_point(|o| o.s + offset <= s + 1e-6);
+            if let Some(o) = list.get(k) {
+                return Some((o.s + offset - s - o.half_length - half_len, o.v));
             }
-            let l = self.map.lane(cur);
-            offset += l.length();
+            offset += self.map.lanes()[cur].length();
             if offset - s > LEADER_LOOKAHEAD {
                 return None;
             }
-            cur = *l.successors.first()?;
+            cur = self.first_successor[cur]?;
         }
         None
     }
 
+    /// One IDM tick of agent `a` from (lane, s, d).
+    fn idm_step(
+        &self,
+        occ: &[Vec<Occupant>],
+        a: &AgentRuntime,
+        (lane, s, d): (usize, f64, f64),
+    ) -> (AgentState, Motion) {
+        let lanes = self.map.lanes();
+        let v0 = a.idm.target_speed.unwrap_or(lanes[lane].speed_limit);
+        let leader = self.leader(occ, lane, s, a.half_length);
+        let acc = a.idm.accel(a.state.v, v0, leader);
+        let v = (a.state.v + acc * DT).max(0.0);
+        let mut s = s + 0.5 * (a.state.v + v) * DT;
+        let d = d * (-DT / LATERAL_RELAX).exp();
+        let mut lane = lane;
+        let mut exited = false;
+        loop {
+            let len = lanes[lane].length();
+            if s <= len {
+                break;
+            }
+            match self.first_successor[lane] {
+                Some(n) => {
+                    s -= len;
+                    lane = n;
+                }
+                None => {
+                    // Gone once the whole box is past the end of the map.
+                    exited = s > len + 2.0 * a.half_length;
+                    break;
+                }
+            }
+        }
+        let line = &lanes[lane].centerline;
+        let pose = line.pose_at(s);
+        let p = pose.position() + pose.left() * d;
+        let st = AgentState {
+            pose: Pose::new(p.x, p.y, pose.heading),
+            v,
+        };
+        if exited {
+            (st, Motion::Exited)
+        } else {
+            (st, Motion::Idm { lane, s, d })
+        }
+    }
+
     fn advance_agents(&mut self) {
         let next_step = self.step + 1;
-        let occ = self.occupancy();
-        let mut updates: Vec<(AgentState, Motion)> = Vec::with_capacity(self.agents.len());
-        for a in &self.agents {
-            let spec = self.spec(a);
-            let upd = match &a.motion {
-                Motion::Idm { lane, s, d } => {
-                    let (lane, s, d) = (*lane, *s, *d);
-                    let l = self.map.lane(lane);
-                    let v0 = a.idm.target_speed.unwrap_or(l.speed_limit);
-                    let leader = self.leader(&occ, lane, s, spec.length / 2.0);
-                    let acc = a.idm.accel(a.state.v, v0, leader);
-                    let v = (a.state.v + acc * DT).max(0.0);
-                    let mut s = s + 0.5 * (a.state.v + v) * DT;
-                    let d = d * (-DT / LATERAL_RELAX).exp();
-                    let mut lane = lane;
-                    let mut exited = false;
-                    loop {
-                        let len = self.map.lane(lane).length();
-                        if s <= len {
-                            break;
-                        }
-                        match self.map.lane(lane).successors.first() {
-                            Some(&n) => {
-                                s -= len;
-                                lane = n;
-                            }
-                            None => {
-                                exited = s > len + spec.length;
-                                break;
-                            }
-                        }
-                    }
-                    let l = self.map.lane(lane);
-                    let p = l.centerline.frenet_to_world(s, d);
-                    let st = AgentState {
-                        pose: Pose::new(p.x, p.y, l.centerline.heading_at(s)),
-                        v,
-                    };
-                    if exited {
-                        (st, Motion::Exited)
-                    } else {
-                        (st, Motion::Idm { lane, s, d })
-                    }
-                }
+        let mut occ = std::mem::take(&mut self.occupancy);
+        self.fill_occupancy(&mut occ);
+        for i in 0..self.agents.len() {
+            let a = &self.agents[i];
+            let upd = match a.motion {
+                Motion::Idm { lane, s, d } => self.idm_step(&occ, a, (lane, s, d)),
                 Motion::Replay => {
-                    let st = spec.recording.at(next_step).copied().unwrap_or(a.state);
-                    (st, Motion::Replay)
+                    let spec = self.spec(a);
+                    match spec.recording.at(next_step) {
+                        Some(&st) => (st, Motion::Replay),
+                        // The log has ended: LogThenIdm hands over to IDM in
+                        // this very tick, so the motion stays continuous;
+                        // every other replayed agent disappears.
+                        None => match (a.policy, self.idm_motion_from(&a.state)) {
+                            (AgentPolicy::LogThenIdm, Some(Motion::Idm { lane, s, d })) => {
+                                self.idm_step(&occ, a, (lane, s, d))
+                            }
+                            _ => (a.state, Motion::Exited),
+                        },
+                    }
                 }
-                m => (a.state, m.clone()),
+                m @ (Motion::Absent | Motion::Exited) => (a.state, m),
             };
-            updates.push(upd);
+            let a = &mut self.agents[i];
+            a.state = upd.0;
+            a.motion = upd.1;
         }
-        for (a, (st, m)) in self.agents.iter_mut().zip(updates) {
-            a.state = st;
-            a.motion = m;
-        }
+        self.occupancy = occ;
     }
 
     fn observation(&self) -> Observation {
@@ -427,7 +484,7 @@ impl Simulation {
                         pose: Pose::new(
                             a.state.pose.x,
                             a.state.pose.y,
-                            wrap_angle(a.state.pose.heading),
+                            exact_wrap(a.state.pose.heading),
                         ),
                         v: a.state.v,
                         length: spec.length,
@@ -436,5 +493,16 @@ impl Simulation {
                 })
                 .collect(),
         }
+    }
+}
+
+/// Wraps a heading to (−π, π], leaving headings already in range
+/// bit-for-bit unchanged (so replayed logs are reproduced exactly;
+/// `wrap_angle` goes through `rem_euclid` and can change the last bits).
+fn exact_wrap(h: f64) -> f64 {
+    if h > -std::f64::consts::PI && h <= std::f64::consts::PI {
+        h
+    } else {
+        wrap_angle(h)
     }
 }

@@ -1,0 +1,486 @@
+//! Instruction × scenario × ego start lane pairs, their labels and the pair
+//! builder that writes `data/point/pairs.jsonl`.
+//!
+//! **Label rule** (`data/point/README.md`, "Label rule"): starting from the
+//! ego lane `ℓ = e` on an `n`-lane road, each intent appends its behaviours
+//! — `change_left` (ℓ+1, needs ℓ < n−1), `change_right` (ℓ−1, needs ℓ > 0),
+//! `accelerate`, `decelerate`, `keep_lane`, `stop` → `decelerate`,
+//! `pull_over` → `change_right` × ℓ then `decelerate` (ℓ := 0), `overtake` →
+//! `change_left, accelerate, change_right` (needs ℓ < n−1). `stop` and
+//! `pull_over` must come last. [`behaviours_for`] implements it and returns
+//! `None` when a step is not allowed.
+//!
+//! **Pairing.** A context (scenario, start lane) is *eligible* for an
+//! instruction when ([`eligible`]):
+//! 1. the label rule allows every step;
+//! 2. the scenario is long enough: [`estimated_duration`] of the label is
+//!    at most the scenario's duration;
+//! 3. every `need` holds at the start lane ([`StartFacts::provides`]), with
+//!    the side of `dense_target_lane` and `truck_adjacent` taken from the
+//!    first lane change (the dense lane is the target; the truck is on the
+//!    other side), and `poi` requiring the instruction's named place ahead;
+//! 4. a stated target speed fits: to accelerate to `v`, the limit is in
+//!    `[v, v + 20 km/h]` and the ego starts at least [`SPEED_MARGIN`] below
+//!    `v`; to decelerate to `v`, the ego starts at least [`SPEED_MARGIN`]
+//!    above it; to keep `v`, the limit is in `[v, v + 20 km/h]`;
+//! 5. an instruction that starts by speeding up (or holding a speed) and
+//!    does not itself mention a slow leader or truck ahead is not put behind
+//!    one.
+//!
+//! Each instruction gets [`PAIRS_PER_INSTRUCTION`] contexts in distinct
+//! scenarios (at least [`MIN_PAIRS_PER_INSTRUCTION`]). Instructions with the
+//! fewest eligible contexts choose first; each choice prefers, in order, a
+//! density and then a start lane not yet used by the instruction, the least
+//! used context, the least used scenario, and finally a seeded random key.
+
+use super::DatasetError;
+use super::instructions::{Instruction, Intent, Need, Params};
+use super::situations::{Direction, StartFacts};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeSet, HashMap};
+
+/// Seed of the pair builder's tie-breaking keys.
+pub const PAIR_SEED: u64 = 0x7061_6972_7331;
+/// Contexts each instruction is paired with.
+pub const PAIRS_PER_INSTRUCTION: usize = 3;
+/// Fewest contexts an instruction may be paired with.
+pub const MIN_PAIRS_PER_INSTRUCTION: usize = 2;
+/// Margin between the start speed and a stated target speed (m/s).
+pub const SPEED_MARGIN: f64 = 2.5;
+/// Planned time per behaviour (s): lane change, accelerate, decelerate
+/// (including a stop), keep lane; see [`estimated_duration`].
+pub const BEHAVIOUR_SECONDS: [(Behaviour, f64); 5] = [
+    (Behaviour::ChangeLeft, 5.0),
+    (Behaviour::ChangeRight, 5.0),
+    (Behaviour::Accelerate, 4.0),
+    (Behaviour::Decelerate, 5.0),
+    (Behaviour::KeepLane, 5.0),
+];
+/// Time added to a label's planned time for reaction (s).
+pub const REACTION_SECONDS: f64 = 1.0;
+
+/// A planner behaviour: the alphabet of labels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Behaviour {
+    /// Follow the current lane.
+    KeepLane,
+    /// Change one lane to the left.
+    ChangeLeft,
+    /// Change one lane to the right.
+    ChangeRight,
+    /// Speed up.
+    Accelerate,
+    /// Slow down (to a stop, when it ends a `stop` or `pull_over`).
+    Decelerate,
+}
+
+impl Behaviour {
+    /// Every behaviour.
+    pub const ALL: [Behaviour; 5] = [
+        Behaviour::KeepLane,
+        Behaviour::ChangeLeft,
+        Behaviour::ChangeRight,
+        Behaviour::Accelerate,
+        Behaviour::Decelerate,
+    ];
+
+    /// The snake_case name used in the files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Behaviour::KeepLane => "keep_lane",
+            Behaviour::ChangeLeft => "change_left",
+            Behaviour::ChangeRight => "change_right",
+            Behaviour::Accelerate => "accelerate",
+            Behaviour::Decelerate => "decelerate",
+        }
+    }
+}
+
+/// The label of `intents` for an ego starting in lane `ego_lane` of a
+/// `lane_count`-lane road, by the README's rule; `None` when a step is not
+/// allowed there (a left change from the leftmost lane, a right change from
+/// the rightmost, `stop`/`pull_over` not last, or a lane outside the road).
+pub fn behaviours_for(
+    intents: &[Intent],
+    ego_lane: usize,
+    lane_count: usize,
+) -> Option<Vec<Behaviour>> {
+    use Behaviour as B;
+    if ego_lane >= lane_count {
+        return None;
+    }
+    let mut lane = ego_lane;
+    let mut out = Vec::new();
+    for (k, intent) in intents.iter().enumerate() {
+        let last = k + 1 == intents.len();
+        match intent {
+            Intent::ChangeLeft => {
+                if lane + 1 >= lane_count {
+                    return None;
+                }
+                out.push(B::ChangeLeft);
+                lane += 1;
+            }
+            Intent::ChangeRight => {
+                if lane == 0 {
+                    return None;
+                }
+                out.push(B::ChangeRight);
+                lane -= 1;
+            }
+            Intent::Accelerate => out.push(B::Accelerate),
+            Intent::Decelerate => out.push(B::Decelerate),
+            Intent::KeepLane => out.push(B::KeepLane),
+            Intent::Stop => {
+                if !last {
+                    return None;
+                }
+                out.push(B::Decelerate);
+            }
+            Intent::PullOver => {
+                if !last {
+                    return None;
+                }
+                out.extend(std::iter::repeat_n(B::ChangeRight, lane));
+                out.push(B::Decelerate);
+                lane = 0;
+            }
+            Intent::Overtake => {
+                if lane + 1 >= lane_count {
+                    return None;
+                }
+                out.extend([B::ChangeLeft, B::Accelerate, B::ChangeRight]);
+            }
+        }
+    }
+    Some(out)
+}
+
+/// Planned time to carry out a label (s): [`REACTION_SECONDS`] plus
+/// [`BEHAVIOUR_SECONDS`] per behaviour. A pair is only formed with a
+/// scenario at least this long.
+pub fn estimated_duration(behaviours: &[Behaviour]) -> f64 {
+    REACTION_SECONDS
+        + behaviours
+            .iter()
+            .map(|b| {
+                BEHAVIOUR_SECONDS
+                    .iter()
+                    .find(|(x, _)| x == b)
+                    .map_or(5.0, |(_, t)| *t)
+            })
+            .sum::<f64>()
+}
+
+/// `intent_class` tag: the intent of a single-intent instruction, else
+/// `"compositional"`.
+pub fn intent_class(intents: &[Intent]) -> String {
+    match intents {
+        [one] => one.as_str().to_string(),
+        _ => "compositional".to_string(),
+    }
+}
+
+/// Tags of a pair, for filtering and breakdowns.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairTags {
+    /// Traffic density of the scenario: `low`, `medium` or `high`.
+    pub density: String,
+    /// The single intent, or `compositional`.
+    pub intent_class: String,
+    /// Road shape: `straight` or `curved`.
+    pub road: String,
+}
+
+/// One line of `pairs.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pair {
+    /// `P0001`, `P0002`, ...
+    pub id: String,
+    /// The instruction's id (`I0001`, ...).
+    pub instruction_id: String,
+    /// The instruction's text.
+    pub instruction: String,
+    /// The scenario name (file `scenarios/<name>.json`).
+    pub scenario: String,
+    /// The ego start lane (0 = rightmost).
+    pub ego_lane: usize,
+    /// Lanes across the road.
+    pub lane_count: usize,
+    /// The instruction's intents.
+    pub intents: Vec<Intent>,
+    /// The instruction's parameters.
+    pub params: Params,
+    /// The label: the behaviour sequence.
+    #[serde(rename = "behaviors")]
+    pub behaviours: Vec<Behaviour>,
+    /// Tags.
+    pub tags: PairTags,
+}
+
+/// A context the builder can pair instructions with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Context {
+    /// What the start lane provides.
+    pub facts: StartFacts,
+    /// Density tag of the scenario.
+    pub density: String,
+    /// Road-shape tag of the scenario.
+    pub road: String,
+}
+
+/// The direction of the first lane change of a label, or for a label
+/// without one, the side named by the instruction's lane-exists needs.
+fn first_side(ins: &Instruction, behaviours: &[Behaviour]) -> Option<Direction> {
+    behaviours
+        .iter()
+        .find_map(|b| match b {
+            Behaviour::ChangeLeft => Some(Direction::Left),
+            Behaviour::ChangeRight => Some(Direction::Right),
+            _ => None,
+        })
+        .or_else(|| {
+            let l = ins.needs.contains(&Need::LeftLaneExists);
+            let r = ins.needs.contains(&Need::RightLaneExists);
+            match (l, r) {
+                (true, false) => Some(Direction::Left),
+                (false, true) => Some(Direction::Right),
+                _ => None,
+            }
+        })
+}
+
+/// The label of `ins` in context `ctx` if the pair may be formed (see the
+/// module documentation for the five conditions).
+pub fn eligible(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Behaviour>> {
+    let behaviours = behaviours_for(&ins.intents, ctx.lane, ctx.lane_count)?;
+    if estimated_duration(&behaviours) > ctx.duration + 1e-9 {
+        return None;
+    }
+    let side = first_side(ins, &behaviours);
+    if !ins.needs.iter().all(|&n| ctx.provides(n, side)) {
+        return None;
+    }
+    if let Some(poi) = &ins.params.poi {
+        if !ctx.pois.contains(poi) {
+            return None;
+        }
+    }
+    let band = 20.0 / 3.6 + 1e-6;
+    if let Some(v) = ins.params.target_speed_mps {
+        for intent in &ins.intents {
+            let ok = match intent {
+                Intent::Accelerate => {
+                    ctx.speed_limit + 1e-6 >= v
+                        && ctx.speed_limit <= v + band
+                        && ctx.ego_speed <= v - SPEED_MARGIN
+                }
+                Intent::Decelerate => ctx.ego_speed >= v + SPEED_MARGIN,
+                Intent::KeepLane => ctx.speed_limit + 1e-6 >= v && ctx.speed_limit <= v + band,
+                _ => true,
+            };
+            if !ok {
+                return None;
+            }
+        }
+    }
+    let speeds_up = matches!(ins.intents.first(), Some(Intent::Accelerate))
+        || (ins.intents.first() == Some(&Intent::KeepLane) && ins.params.target_speed_mps.is_some());
+    let mentions_leader =
+        ins.needs.contains(&Need::SlowLeader) || ins.needs.contains(&Need::TruckLeader);
+    if speeds_up && !mentions_leader && (ctx.slow_leader || ctx.truck_leader) {
+        return None;
+    }
+    Some(behaviours)
+}
+
+/// Builds the pairs: see the module documentation for the rules. Pairs are
+/// sorted by instruction, scenario and lane and numbered `P0001`, ....
+pub fn build_pairs(
+    instructions: &[Instruction],
+    contexts: &[Context],
+) -> Result<Vec<Pair>, DatasetError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(PAIR_SEED);
+    // Eligible contexts per instruction, with their labels and random keys.
+    let mut options: Vec<Vec<(usize, Vec<Behaviour>, u64)>> = Vec::new();
+    for ins in instructions {
+        let mut v = Vec::new();
+        for (c, ctx) in contexts.iter().enumerate() {
+            let key: u64 = rng.random();
+            if let Some(b) = eligible(ins, &ctx.facts) {
+                v.push((c, b, key));
+            }
+        }
+        let scenarios: BTreeSet<&str> = v
+            .iter()
+            .map(|(c, _, _)| contexts[*c].facts.scenario.as_str())
+            .collect();
+        if scenarios.len() < MIN_PAIRS_PER_INSTRUCTION {
+            return Err(DatasetError::Pairing {
+                instruction: ins.id.clone(),
+                message: format!(
+                    "only {} eligible scenario(s) for intents {:?} with needs {:?}; at least {MIN_PAIRS_PER_INSTRUCTION} are required",
+                    scenarios.len(),
+                    ins.intents,
+                    ins.needs
+                ),
+            });
+        }
+        options.push(v);
+    }
+    let mut order: Vec<usize> = (0..instructions.len()).collect();
+    order.sort_by_key(|&i| (options[i].len(), i));
+    let mut ctx_use: HashMap<usize, usize> = HashMap::new();
+    let mut scen_use: HashMap<&str, usize> = HashMap::new();
+    let mut chosen: Vec<(usize, usize, Vec<Behaviour>)> = Vec::new();
+    for i in order {
+        let mut mine: Vec<usize> = Vec::new();
+        for _ in 0..PAIRS_PER_INSTRUCTION {
+            let best = options[i]
+                .iter()
+                .filter(|(c, _, _)| {
+                    !mine
+                        .iter()
+                        .any(|&m| contexts[m].facts.scenario == contexts[*c].facts.scenario)
+                })
+                .min_by_key(|(c, _, key)| {
+                    let ctx = &contexts[*c];
+                    let same_density = mine.iter().any(|&m| contexts[m].density == ctx.density);
+                    let same_lane = mine
+                        .iter()
+                        .any(|&m| contexts[m].facts.lane == ctx.facts.lane);
+                    (
+                        same_density,
+                        same_lane,
+                        ctx_use.get(c).copied().unwrap_or(0),
+                        scen_use
+                            .get(ctx.facts.scenario.as_str())
+                            .copied()
+                            .unwrap_or(0),
+                        *key,
+                    )
+                });
+            let Some((c, b, _)) = best else {
+                break;
+            };
+            mine.push(*c);
+            *ctx_use.entry(*c).or_insert(0) += 1;
+            *scen_use
+                .entry(contexts[*c].facts.scenario.as_str())
+                .or_insert(0) += 1;
+            chosen.push((i, *c, b.clone()));
+        }
+    }
+    chosen.sort_by(|a, b| {
+        let (ca, cb) = (&contexts[a.1].facts, &contexts[b.1].facts);
+        (a.0, &ca.scenario, ca.lane).cmp(&(b.0, &cb.scenario, cb.lane))
+    });
+    Ok(chosen
+        .into_iter()
+        .enumerate()
+        .map(|(k, (i, c, behaviours))| {
+            let ins = &instructions[i];
+            let ctx = &contexts[c];
+            Pair {
+                id: format!("P{:04}", k + 1),
+                instruction_id: ins.id.clone(),
+                instruction: ins.text.clone(),
+                scenario: ctx.facts.scenario.clone(),
+                ego_lane: ctx.facts.lane,
+                lane_count: ctx.facts.lane_count,
+                intents: ins.intents.clone(),
+                params: ins.params.clone(),
+                behaviours,
+                tags: PairTags {
+                    density: ctx.density.clone(),
+                    intent_class: intent_class(&ins.intents),
+                    road: ctx.road.clone(),
+                },
+            }
+        })
+        .collect())
+}
+
+/// Serializes pairs as JSON Lines (compact, `\n` after every line).
+pub fn pairs_to_jsonl(pairs: &[Pair]) -> String {
+    let mut out = String::new();
+    for p in pairs {
+        out.push_str(&serde_json::to_string(p).expect("pairs always serialize"));
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Behaviour as B;
+    use Intent as I;
+
+    #[test]
+    fn readme_examples() {
+        assert_eq!(
+            behaviours_for(&[I::PullOver], 2, 3),
+            Some(vec![B::ChangeRight, B::ChangeRight, B::Decelerate])
+        );
+        assert_eq!(
+            behaviours_for(&[I::PullOver], 0, 3),
+            Some(vec![B::Decelerate])
+        );
+        assert_eq!(
+            behaviours_for(&[I::Overtake, I::PullOver], 1, 3),
+            Some(vec![
+                B::ChangeLeft,
+                B::Accelerate,
+                B::ChangeRight,
+                B::ChangeRight,
+                B::Decelerate
+            ])
+        );
+        assert_eq!(behaviours_for(&[I::ChangeLeft, I::Decelerate], 2, 3), None);
+        for e in 0..3 {
+            assert_eq!(behaviours_for(&[I::Stop], e, 3), Some(vec![B::Decelerate]));
+        }
+    }
+
+    #[test]
+    fn forbidden_steps_and_lane_tracking() {
+        assert_eq!(behaviours_for(&[I::ChangeRight], 0, 2), None);
+        assert_eq!(behaviours_for(&[I::Overtake], 1, 2), None);
+        // Two lefts need two lanes to the left.
+        assert_eq!(behaviours_for(&[I::ChangeLeft, I::ChangeLeft], 1, 3), None);
+        assert_eq!(
+            behaviours_for(&[I::ChangeLeft, I::ChangeLeft], 0, 3),
+            Some(vec![B::ChangeLeft, B::ChangeLeft])
+        );
+        // A left change then a pull-over comes back from the new lane.
+        assert_eq!(
+            behaviours_for(&[I::ChangeLeft, I::PullOver], 0, 2),
+            Some(vec![B::ChangeLeft, B::ChangeRight, B::Decelerate])
+        );
+        // Stop and pull-over must be last; lanes outside the road fail.
+        assert_eq!(behaviours_for(&[I::Stop, I::KeepLane], 0, 2), None);
+        assert_eq!(behaviours_for(&[I::KeepLane], 2, 2), None);
+    }
+
+    #[test]
+    fn durations_add_up() {
+        // overtake: 5 + 4 + 5 + 1 s of reaction.
+        let b = behaviours_for(&[I::Overtake], 0, 2).unwrap();
+        assert_eq!(estimated_duration(&b), 15.0);
+        // pull over from lane 3: 3 changes and a stop, 21 s > 20 s.
+        let b = behaviours_for(&[I::PullOver], 3, 4).unwrap();
+        assert_eq!(estimated_duration(&b), 21.0);
+    }
+
+    #[test]
+    fn behaviours_serialize_snake_case() {
+        let s = serde_json::to_string(&[B::ChangeLeft, B::KeepLane]).unwrap();
+        assert_eq!(s, r#"["change_left","keep_lane"]"#);
+    }
+}

@@ -1,0 +1,181 @@
+//! The splits: `dev` (every pair), `smoke` (about 30 pairs spanning every
+//! intent, for CI) and `real` (pairs over recorded CommonRoad traffic, built
+//! at run time and never committed).
+//!
+//! `dev` and `smoke` are files of pair ids, one per line, under
+//! `data/point/splits/`. `real` has no file: it will be built from
+//! `../shared/data/commonroad` by the real-data importers of a later issue.
+//! Until then [`load_split`] answers it with
+//! [`DatasetError::NotYetAvailable`], never with an empty set. Adding it
+//! means one more arm in [`load_split`] that builds its pairs from the
+//! importer's scenarios with the same [`super::pairs::build_pairs`].
+
+use super::pairs::{Pair, intent_class};
+use super::{DatasetError, PAIRS_FILE, SPLITS_DIR};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Target size of the smoke split.
+pub const SMOKE_SIZE: usize = 30;
+
+/// A split of the benchmark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Split {
+    /// Every pair of `pairs.jsonl`.
+    Dev,
+    /// About 30 pairs spanning every intent, for CI.
+    Smoke,
+    /// Pairs over recorded CommonRoad traffic, built at run time.
+    Real,
+}
+
+impl Split {
+    /// Every split.
+    pub const ALL: [Split; 3] = [Split::Dev, Split::Smoke, Split::Real];
+
+    /// The split's name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Split::Dev => "dev",
+            Split::Smoke => "smoke",
+            Split::Real => "real",
+        }
+    }
+
+    /// The id file of a committed split, `None` for `real`.
+    pub fn file(self, data_dir: &Path) -> Option<PathBuf> {
+        match self {
+            Split::Dev | Split::Smoke => Some(
+                data_dir
+                    .join(SPLITS_DIR)
+                    .join(format!("{}.txt", self.as_str())),
+            ),
+            Split::Real => None,
+        }
+    }
+}
+
+impl std::fmt::Display for Split {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Split {
+    type Err = DatasetError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Split::ALL
+            .into_iter()
+            .find(|x| x.as_str() == s)
+            .ok_or_else(|| DatasetError::UnknownSplit(s.to_string()))
+    }
+}
+
+/// Parses `pairs.jsonl` text; `origin` names the file in errors.
+pub fn parse_pairs(text: &str, origin: &str) -> Result<Vec<Pair>, DatasetError> {
+    text.lines()
+        .enumerate()
+        .map(|(k, line)| {
+            serde_json::from_str::<Pair>(line).map_err(|e| DatasetError::Parse {
+                path: origin.to_string(),
+                line: k + 1,
+                message: e.to_string(),
+            })
+        })
+        .collect()
+}
+
+fn read(path: &Path) -> Result<String, DatasetError> {
+    std::fs::read_to_string(path).map_err(|source| DatasetError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Loads every pair of `data_dir/pairs.jsonl`.
+pub fn load_pairs(data_dir: &Path) -> Result<Vec<Pair>, DatasetError> {
+    let path = data_dir.join(PAIRS_FILE);
+    parse_pairs(&read(&path)?, &path.display().to_string())
+}
+
+/// Loads the pairs of `split`, in the split file's order. Errors name the
+/// file and line of an unknown id; `real` is
+/// [`DatasetError::NotYetAvailable`].
+pub fn load_split(data_dir: &Path, split: Split) -> Result<Vec<Pair>, DatasetError> {
+    let Some(file) = split.file(data_dir) else {
+        return Err(DatasetError::NotYetAvailable {
+            split: split.as_str().to_string(),
+            reason: format!(
+                "it is built at run time from the recorded traffic in {} by the real-data importers (a later issue); use dev or smoke",
+                data_dir.join("../../../shared/data/commonroad").display()
+            ),
+        });
+    };
+    let pairs = load_pairs(data_dir)?;
+    let by_id: HashMap<&str, &Pair> = pairs.iter().map(|p| (p.id.as_str(), p)).collect();
+    let text = read(&file)?;
+    text.lines()
+        .enumerate()
+        .map(|(k, id)| {
+            by_id
+                .get(id.trim())
+                .map(|p| (*p).clone())
+                .ok_or_else(|| DatasetError::UnknownPair {
+                    path: file.display().to_string(),
+                    line: k + 1,
+                    id: id.to_string(),
+                })
+        })
+        .collect()
+}
+
+/// Picks the smoke split from the pairs: [`SMOKE_SIZE`] pairs, three of
+/// each single intent and six compositional ones, each group spread over
+/// the densities (low, medium, high in turn) and, within a density, spread
+/// over instructions by a fixed stride. Deterministic; ids in pair order.
+pub fn smoke_ids(pairs: &[Pair]) -> Vec<String> {
+    let groups: [(&str, usize); 9] = [
+        ("change_left", 3),
+        ("change_right", 3),
+        ("pull_over", 3),
+        ("overtake", 3),
+        ("accelerate", 3),
+        ("decelerate", 3),
+        ("stop", 3),
+        ("keep_lane", 3),
+        ("compositional", 6),
+    ];
+    let densities = ["low", "medium", "high"];
+    let mut picked: Vec<&Pair> = Vec::new();
+    for (class, count) in groups {
+        let mut used_instructions: Vec<&str> = Vec::new();
+        for k in 0..count {
+            let density = densities[k % 3];
+            let candidates: Vec<&Pair> = pairs
+                .iter()
+                .filter(|p| intent_class(&p.intents) == class && p.tags.density == density)
+                .filter(|p| !used_instructions.contains(&p.instruction_id.as_str()))
+                .collect();
+            if candidates.is_empty() {
+                continue;
+            }
+            // A fixed stride spreads the picks over the instruction list.
+            let p = candidates[(k * 7919 + 13) % candidates.len()];
+            used_instructions.push(&p.instruction_id);
+            picked.push(p);
+        }
+    }
+    let mut ids: Vec<String> = picked.into_iter().map(|p| p.id.clone()).collect();
+    ids.sort();
+    ids
+}
+
+/// The text of a split file: one id per line.
+pub fn split_text(ids: &[String]) -> String {
+    let mut out = String::new();
+    for id in ids {
+        out.push_str(id);
+        out.push('\n');
+    }
+    out
+}

@@ -1,0 +1,648 @@
+//! The "logged" traffic of generated scenarios: a small, deterministic
+//! microscopic traffic model, IDM car following plus MOBIL lane changes
+//! (Kesting, Treiber & Helbing 2007), on a multi-lane road.
+//!
+//! Vehicles live in road coordinates: `s` along the reference line (the
+//! rightmost lane's centerline, see [`super::road`]) and a lateral offset
+//! `d` (left positive, lane `i` centred at `d = i · width`). A vehicle at
+//! offset `d` on a curve of curvature κ advances its reference `s` by
+//! `v · dt / (1 − κ d)`, and gaps are scaled back the same way, so speeds and
+//! gaps are physical on every lane.
+//!
+//! Each 0.1 s step:
+//! 1. every vehicle's IDM acceleration is computed from the state at the
+//!    start of the step, against the nearest vehicle ahead that shares one of
+//!    its lanes (a vehicle that is changing lanes occupies both);
+//! 2. vehicles whose decision slot has come (once per second, staggered by
+//!    id) evaluate MOBIL for both neighbour lanes, in id order, each
+//!    committed change being visible to the next decision, so two vehicles
+//!    cannot claim the same gap;
+//! 3. everyone integrates (speeds never go negative); a lane change moves `d`
+//!    along a quintic smooth step over the driver's lane-change time.
+//!
+//! *Ghosts* are vehicles the model drives like any other, that never change
+//! lanes and that the generator does not store as agents: the IDM egos
+//! whose trajectories become the scenario's experts. Traffic reacts to them
+//! as it would to the logged ego of a real log.
+//!
+//! Everything is `f64` arithmetic and `sqrt` (no transcendental functions),
+//! so a run is bit-reproducible on any IEEE-754 machine.
+
+use super::road::CurvatureProfile;
+use point_sim::AgentKind;
+
+/// Simulation step (s), the scenario format's 0.1 s.
+pub const DT: f64 = point_sim::DT;
+/// Physical braking limit of the model (m/s², positive).
+pub const MAX_BRAKE: f64 = 9.0;
+/// How often a driver reconsiders its lane (steps).
+pub const DECISION_PERIOD: u32 = 10;
+/// Time a driver keeps its lane after finishing a change (s).
+pub const LANE_CHANGE_COOLDOWN: f64 = 8.0;
+/// Slowest speed at which drivers start a lane change (m/s).
+pub const MIN_CHANGE_SPEED: f64 = 3.0;
+
+/// A driver: IDM car-following and MOBIL lane-change parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Driver {
+    /// Desired speed v₀ (m/s).
+    pub desired_speed: f64,
+    /// Desired time headway T (s).
+    pub headway: f64,
+    /// Standstill gap s₀ (m).
+    pub min_gap: f64,
+    /// Maximum acceleration a (m/s²).
+    pub max_accel: f64,
+    /// Comfortable deceleration b (m/s², positive).
+    pub comfortable_decel: f64,
+    /// MOBIL politeness p (0 = selfish).
+    pub politeness: f64,
+    /// MOBIL switching threshold Δa_th (m/s²).
+    pub change_threshold: f64,
+    /// MOBIL safe deceleration b_safe imposed on the new follower (m/s²).
+    pub safe_decel: f64,
+    /// Extra incentive needed to move left, and bonus for moving right
+    /// (m/s²): a keep-right bias.
+    pub keep_right_bias: f64,
+    /// Whether the driver changes lanes at all.
+    pub may_change_lanes: bool,
+    /// Duration of a lane change (s).
+    pub lane_change_time: f64,
+}
+
+impl Driver {
+    /// A typical car driver with desired speed `v0`.
+    pub fn car(v0: f64) -> Self {
+        Self {
+            desired_speed: v0,
+            headway: 1.4,
+            min_gap: 2.0,
+            max_accel: 1.4,
+            comfortable_decel: 2.0,
+            politeness: 0.3,
+            change_threshold: 0.25,
+            safe_decel: 3.0,
+            keep_right_bias: 0.15,
+            may_change_lanes: true,
+            lane_change_time: 4.0,
+        }
+    }
+
+    /// IDM acceleration at speed `v` behind a leader at bumper gap `gap`
+    /// moving at `v_lead` (`None` on a free road), clamped to
+    /// `[-MAX_BRAKE, max_accel]`. The acceleration exponent is 4.
+    pub fn idm_accel(&self, v: f64, leader: Option<(f64, f64)>) -> f64 {
+        let v0 = self.desired_speed.max(0.1);
+        let r = v.max(0.0) / v0;
+        let r2 = r * r;
+        let free = 1.0 - r2 * r2;
+        let interaction = match leader {
+            None => 0.0,
+            Some((gap, v_lead)) => {
+                let dv = v - v_lead;
+                let s_star = self.min_gap
+                    + (v * self.headway
+                        + v * dv / (2.0 * (self.max_accel * self.comfortable_decel).sqrt()))
+                    .max(0.0);
+                let q = s_star / gap.max(0.01);
+                q * q
+            }
+        };
+        (self.max_accel * (free - interaction)).clamp(-MAX_BRAKE, self.max_accel)
+    }
+}
+
+/// A vehicle's initial configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vehicle {
+    /// Identifier (agents keep it as their track id).
+    pub id: u32,
+    /// Kind, for the stored agent.
+    pub kind: AgentKind,
+    /// Box length (m).
+    pub length: f64,
+    /// Box width (m).
+    pub width: f64,
+    /// The driver.
+    pub driver: Driver,
+    /// Lane index from the right.
+    pub lane: usize,
+    /// Box-centre arc length along the reference line (m).
+    pub s: f64,
+    /// Speed (m/s).
+    pub v: f64,
+    /// Time before the first lane-change decision may be taken (s).
+    pub initial_cooldown: f64,
+    /// An IDM ego that traffic sees but that is not stored as an agent.
+    pub ghost: bool,
+}
+
+/// A vehicle's state at one step, in road coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Box-centre arc length along the reference line (m).
+    pub s: f64,
+    /// Lateral offset from the reference line (m, left positive).
+    pub d: f64,
+    /// Longitudinal speed (m/s).
+    pub v: f64,
+    /// Lateral speed (m/s).
+    pub d_rate: f64,
+    /// Lane the vehicle is in or changing into.
+    pub lane: usize,
+    /// Longitudinal acceleration applied during the step that led here
+    /// (m/s²; 0 at step 0).
+    pub accel: f64,
+}
+
+/// The road the traffic drives on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Road {
+    /// Number of lanes.
+    pub lane_count: usize,
+    /// Lane width (m).
+    pub lane_width: f64,
+    /// Curvature of the reference line.
+    pub curvature: CurvatureProfile,
+}
+
+impl Road {
+    /// Lateral offset of lane `lane`'s centre (m).
+    pub fn lane_offset(&self, lane: usize) -> f64 {
+        lane as f64 * self.lane_width
+    }
+
+    /// Physical length of a stretch of reference arc length `ds` at
+    /// reference position `s` and lateral offset `d`.
+    pub fn physical(&self, s: f64, d: f64, ds: f64) -> f64 {
+        ds * (1.0 - self.curvature.kappa_at(s) * d)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Change {
+    from: usize,
+    elapsed: f64,
+    d_from: f64,
+    d_to: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct State {
+    lane: usize,
+    s: f64,
+    d: f64,
+    v: f64,
+    d_rate: f64,
+    accel: f64,
+    change: Option<Change>,
+    cooldown: f64,
+}
+
+/// The traffic simulation.
+#[derive(Debug, Clone)]
+pub struct TrafficSim {
+    road: Road,
+    vehicles: Vec<Vehicle>,
+    states: Vec<State>,
+    step: u32,
+    lane_changes: usize,
+}
+
+/// A finished run: `samples[i][k]` is vehicle `i` at step `k`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrafficLog {
+    /// The vehicles, as given.
+    pub vehicles: Vec<Vehicle>,
+    /// Per vehicle, one sample per step including step 0.
+    pub samples: Vec<Vec<Sample>>,
+    /// Lane changes started during the run.
+    pub lane_changes: usize,
+}
+
+impl TrafficSim {
+    /// Starts a run; every vehicle starts centred in its lane.
+    pub fn new(road: Road, vehicles: Vec<Vehicle>) -> Self {
+        let states = vehicles
+            .iter()
+            .map(|v| State {
+                lane: v.lane,
+                s: v.s,
+                d: road.lane_offset(v.lane),
+                v: v.v.max(0.0),
+                d_rate: 0.0,
+                accel: 0.0,
+                change: None,
+                cooldown: v.initial_cooldown,
+            })
+            .collect();
+        Self {
+            road,
+            vehicles,
+            states,
+            step: 0,
+            lane_changes: 0,
+        }
+    }
+
+    /// Runs `steps` steps and returns the log (steps + 1 samples each).
+    pub fn run(road: Road, vehicles: Vec<Vehicle>, steps: u32) -> TrafficLog {
+        let mut sim = Self::new(road, vehicles);
+        let mut samples: Vec<Vec<Sample>> = sim
+            .samples()
+            .into_iter()
+            .map(|s| {
+                let mut v = Vec::with_capacity(steps as usize + 1);
+                v.push(s);
+                v
+            })
+            .collect();
+        for _ in 0..steps {
+            sim.step();
+            for (log, s) in samples.iter_mut().zip(sim.samples()) {
+                log.push(s);
+            }
+        }
+        TrafficLog {
+            vehicles: sim.vehicles,
+            samples,
+            lane_changes: sim.lane_changes,
+        }
+    }
+
+    /// The current state of every vehicle.
+    pub fn samples(&self) -> Vec<Sample> {
+        self.states
+            .iter()
+            .map(|st| Sample {
+                s: st.s,
+                d: st.d,
+                v: st.v,
+                d_rate: st.d_rate,
+                lane: st.lane,
+                accel: st.accel,
+            })
+            .collect()
+    }
+
+    /// Lane changes started so far.
+    pub fn lane_changes(&self) -> usize {
+        self.lane_changes
+    }
+
+    /// Whether vehicle `j` occupies `lane` (its own, or both lanes of a
+    /// change in progress).
+    fn occupies(&self, j: usize, lane: usize) -> bool {
+        let st = &self.states[j];
+        st.lane == lane || st.change.is_some_and(|c| c.from == lane)
+    }
+
+    /// Whether `j` is ahead of `i` (ties broken by index).
+    fn ahead(&self, j: usize, i: usize) -> bool {
+        let (sj, si) = (self.states[j].s, self.states[i].s);
+        sj > si || (sj == si && j > i)
+    }
+
+    /// Bumper-to-bumper gap from `rear` to `front`, physical (m).
+    fn gap(&self, rear: usize, front: usize) -> f64 {
+        let (a, b) = (&self.states[rear], &self.states[front]);
+        let mid = 0.5 * (a.s + b.s);
+        let d = 0.5 * (a.d + b.d);
+        self.road.physical(mid, d, b.s - a.s)
+            - 0.5 * (self.vehicles[rear].length + self.vehicles[front].length)
+    }
+
+    /// Nearest vehicle ahead of `i` occupying any of `lanes`, excluding
+    /// `skip`.
+    fn leader_in(&self, i: usize, lanes: &[usize], skip: Option<usize>) -> Option<usize> {
+        (0..self.states.len())
+            .filter(|&j| j != i && Some(j) != skip)
+            .filter(|&j| lanes.iter().any(|&l| self.occupies(j, l)) && self.ahead(j, i))
+            .min_by(|&a, &b| {
+                self.states[a]
+                    .s
+                    .total_cmp(&self.states[b].s)
+                    .then(a.cmp(&b))
+            })
+    }
+
+    /// Nearest vehicle behind `i` occupying `lane`, excluding `skip`.
+    fn follower_in(&self, i: usize, lane: usize, skip: Option<usize>) -> Option<usize> {
+        (0..self.states.len())
+            .filter(|&j| j != i && Some(j) != skip)
+            .filter(|&j| self.occupies(j, lane) && self.ahead(i, j))
+            .max_by(|&a, &b| {
+                self.states[a]
+                    .s
+                    .total_cmp(&self.states[b].s)
+                    .then(a.cmp(&b))
+            })
+    }
+
+    /// IDM acceleration of `i` behind `leader`.
+    fn accel_behind(&self, i: usize, leader: Option<usize>) -> f64 {
+        let lead = leader.map(|j| (self.gap(i, j), self.states[j].v));
+        self.vehicles[i].driver.idm_accel(self.states[i].v, lead)
+    }
+
+    /// The lanes `i` occupies.
+    fn lanes_of(&self, i: usize) -> Vec<usize> {
+        let st = &self.states[i];
+        match st.change {
+            Some(c) => vec![st.lane, c.from],
+            None => vec![st.lane],
+        }
+    }
+
+    /// MOBIL: the best neighbour lane for `i`, if a change is safe and
+    /// worth it.
+    fn mobil(&self, i: usize) -> Option<usize> {
+        let me = &self.states[i];
+        let driver = &self.vehicles[i].driver;
+        let lane = me.lane;
+        let old_leader = self.leader_in(i, &[lane], None);
+        let a_me = self.accel_behind(i, old_leader);
+        let old_follower = self.follower_in(i, lane, None);
+        let d_old_f = match old_follower {
+            Some(f) => self.accel_behind(f, old_leader) - self.accel_behind(f, Some(i)),
+            None => 0.0,
+        };
+        let mut best: Option<(usize, f64)> = None;
+        let mut targets = Vec::with_capacity(2);
+        if lane > 0 {
+            targets.push(lane - 1);
+        }
+        if lane + 1 < self.road.lane_count {
+            targets.push(lane + 1);
+        }
+        for target in targets {
+            let new_leader = self.leader_in(i, &[target], None);
+            let new_follower = self.follower_in(i, target, None);
+            // Safety: real gaps on both sides and a bearable deceleration.
+            let min_front = 2.0 + 0.3 * me.v;
+            if let Some(l) = new_leader {
+                if self.gap(i, l) < min_front {
+                    continue;
+                }
+            }
+            let a_me_new = self.accel_behind(i, new_leader);
+            if a_me_new < -driver.safe_decel {
+                continue;
+            }
+            let mut d_new_f = 0.0;
+            if let Some(f) = new_follower {
+                let fv = self.states[f].v;
+                if self.gap(f, i) < 2.0 + 0.5 * fv {
+                    continue;
+                }
+                let after = self.accel_behind(f, Some(i));
+                if after < -driver.safe_decel {
+                    continue;
+                }
+                let before = self.accel_behind(f, new_leader);
+                d_new_f = after - before;
+            }
+            let bias = if target > lane {
+                driver.keep_right_bias
+            } else {
+                -driver.keep_right_bias
+            };
+            let incentive = a_me_new - a_me + driver.politeness * (d_new_f + d_old_f);
+            let margin = incentive - driver.change_threshold - bias;
+            if margin > 0.0 && best.is_none_or(|(_, m)| margin > m) {
+                best = Some((target, margin));
+            }
+        }
+        best.map(|(t, _)| t)
+    }
+
+    /// Advances the traffic by one step.
+    pub fn step(&mut self) {
+        let n = self.states.len();
+        // 1. Car following, from the state at the start of the step.
+        let mut accel: Vec<f64> = (0..n)
+            .map(|i| {
+                let lanes = self.lanes_of(i);
+                self.accel_behind(i, self.leader_in(i, &lanes, None))
+            })
+            .collect();
+        // 2. Lane-change decisions, in index order, each visible to the next.
+        for i in 0..n {
+            let v = &self.vehicles[i];
+            let st = &self.states[i];
+            if v.ghost
+                || !v.driver.may_change_lanes
+                || st.change.is_some()
+                || st.cooldown > 0.0
+                || st.v < MIN_CHANGE_SPEED
+                || (self.step + v.id) % DECISION_PERIOD != 0
+            {
+                continue;
+            }
+            if let Some(target) = self.mobil(i) {
+                let from = self.states[i].lane;
+                let d_to = self.road.lane_offset(target);
+                let st = &mut self.states[i];
+                st.change = Some(Change {
+                    from,
+                    elapsed: 0.0,
+                    d_from: st.d,
+                    d_to,
+                });
+                st.lane = target;
+                self.lane_changes += 1;
+                let lanes = self.lanes_of(i);
+                let a = self.accel_behind(i, self.leader_in(i, &lanes, None));
+                accel[i] = accel[i].min(a);
+            }
+        }
+        // 3. Integration.
+        for (i, a) in accel.into_iter().enumerate() {
+            let change_time = self.vehicles[i].driver.lane_change_time;
+            let road = &self.road;
+            let st = &mut self.states[i];
+            let v_new = (st.v + a * DT).max(0.0);
+            let applied = (v_new - st.v) / DT;
+            let ds = 0.5 * (st.v + v_new) * DT;
+            let scale = 1.0 - road.curvature.kappa_at(st.s) * st.d;
+            st.s += ds / scale;
+            st.v = v_new;
+            st.accel = applied;
+            match st.change {
+                Some(mut c) => {
+                    c.elapsed += DT;
+                    let u = (c.elapsed / change_time).min(1.0);
+                    let shape = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+                    let slope = 30.0 * u * u * (1.0 - u) * (1.0 - u) / change_time;
+                    st.d = c.d_from + (c.d_to - c.d_from) * shape;
+                    st.d_rate = (c.d_to - c.d_from) * slope;
+                    if u >= 1.0 {
+                        st.d = c.d_to;
+                        st.d_rate = 0.0;
+                        st.change = None;
+                        st.cooldown = LANE_CHANGE_COOLDOWN;
+                    } else {
+                        st.change = Some(c);
+                    }
+                }
+                None => {
+                    st.cooldown = (st.cooldown - DT).max(0.0);
+                }
+            }
+        }
+        self.step += 1;
+    }
+}
+
+/// The smallest bumper-to-bumper gap (m) between two vehicles of a log
+/// that share a lane at the same step, in road coordinates; `None` when no
+/// two vehicles ever share a lane. Negative means their boxes overlap
+/// longitudinally while laterally overlapping.
+pub fn min_same_lane_gap(road: &Road, log: &TrafficLog) -> Option<f64> {
+    let n = log.vehicles.len();
+    let steps = log.samples.first().map_or(0, Vec::len);
+    let mut best: Option<f64> = None;
+    for k in 0..steps {
+        for i in 0..n {
+            for j in (i + 1)..n {
+                let (a, b) = (&log.samples[i][k], &log.samples[j][k]);
+                let wa = log.vehicles[i].width;
+                let wb = log.vehicles[j].width;
+                if (a.d - b.d).abs() >= 0.5 * (wa + wb) {
+                    continue;
+                }
+                let (rear, front, lr, lf) = if a.s <= b.s {
+                    (a, b, log.vehicles[i].length, log.vehicles[j].length)
+                } else {
+                    (b, a, log.vehicles[j].length, log.vehicles[i].length)
+                };
+                let gap = road.physical(
+                    0.5 * (rear.s + front.s),
+                    0.5 * (rear.d + front.d),
+                    front.s - rear.s,
+                ) - 0.5 * (lr + lf);
+                best = Some(best.map_or(gap, |g: f64| g.min(gap)));
+            }
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn road(lanes: usize) -> Road {
+        Road {
+            lane_count: lanes,
+            lane_width: 3.5,
+            curvature: CurvatureProfile::straight(),
+        }
+    }
+
+    fn car(id: u32, lane: usize, s: f64, v: f64, v0: f64) -> Vehicle {
+        Vehicle {
+            id,
+            kind: AgentKind::Vehicle,
+            length: 4.5,
+            width: 1.9,
+            driver: Driver::car(v0),
+            lane,
+            s,
+            v,
+            initial_cooldown: 0.0,
+            ghost: false,
+        }
+    }
+
+    #[test]
+    fn idm_matches_hand_computed_values() {
+        let d = Driver::car(20.0);
+        // Free road at rest: a = a_max.
+        assert!((d.idm_accel(0.0, None) - 1.4).abs() < 1e-12);
+        // Free road at half the desired speed: 1.4 · (1 − 1/16).
+        assert!((d.idm_accel(10.0, None) - 1.4 * 0.9375).abs() < 1e-12);
+        // 10 m/s behind a leader at the same speed, 16 m away:
+        // s* = 2 + 14 = 16, so a = 1.4 · (1 − 1/16 − 1).
+        let a = d.idm_accel(10.0, Some((16.0, 10.0)));
+        assert!((a - 1.4 * (1.0 - 0.0625 - 1.0)).abs() < 1e-12, "{a}");
+        // Closing fast on a stopped car: full braking, bounded.
+        assert_eq!(d.idm_accel(25.0, Some((5.0, 0.0))), -MAX_BRAKE);
+    }
+
+    #[test]
+    fn follower_settles_behind_a_slow_leader_without_collision() {
+        // One lane: a car at 20 m/s closes on one at 10 m/s, 60 m ahead.
+        let log = TrafficSim::run(
+            road(1),
+            vec![car(1, 0, 0.0, 20.0, 25.0), car(2, 0, 64.5, 10.0, 10.0)],
+            600,
+        );
+        let last = log.samples[0].last().unwrap();
+        let lead = log.samples[1].last().unwrap();
+        assert!((last.v - 10.0).abs() < 0.1, "{}", last.v);
+        // IDM equilibrium gap at 10 m/s with v0 = 25: (s0 + vT)/sqrt(1 − (v/v0)^4).
+        let eq = (2.0 + 14.0) / (1.0f64 - 0.4f64.powi(4)).sqrt();
+        let gap = lead.s - last.s - 4.5;
+        assert!((gap - eq).abs() < 0.5, "gap {gap} vs {eq}");
+        assert!(min_same_lane_gap(&road(1), &log).unwrap() > 5.0);
+        assert_eq!(log.lane_changes, 0);
+    }
+
+    #[test]
+    fn mobil_overtakes_a_slow_leader_when_the_left_lane_is_free() {
+        // Two lanes, the left one empty: the fast car pulls out to the left.
+        let log = TrafficSim::run(
+            road(2),
+            vec![car(1, 0, 0.0, 20.0, 25.0), car(2, 0, 50.0, 8.0, 8.0)],
+            300,
+        );
+        assert_eq!(log.lane_changes, 1);
+        let fast = &log.samples[0];
+        let change = fast.iter().position(|s| s.lane == 1).unwrap();
+        // It decides before it has had to brake to the leader's speed.
+        assert!(fast[change].v > 12.0, "{}", fast[change].v);
+        // The change takes 4 s and ends centred in lane 1.
+        let done = fast.iter().position(|s| s.d == 3.5).unwrap();
+        assert_eq!(done - change, 40);
+        assert!(fast.last().unwrap().s > log.samples[1].last().unwrap().s + 30.0);
+        assert!(min_same_lane_gap(&road(2), &log).unwrap() > 5.0);
+    }
+
+    #[test]
+    fn mobil_waits_when_the_target_lane_is_blocked() {
+        // The left lane holds a car right beside the fast one, at the same
+        // speed: changing would cut it off, so the fast car stays and brakes.
+        let log = TrafficSim::run(
+            road(2),
+            vec![
+                car(1, 0, 0.0, 15.0, 25.0),
+                car(2, 0, 40.0, 8.0, 8.0),
+                car(3, 1, 1.0, 15.0, 15.0),
+            ],
+            40,
+        );
+        assert!(log.samples[0].iter().all(|s| s.lane == 0));
+        assert!(log.samples[0].last().unwrap().v < 12.0);
+    }
+
+    #[test]
+    fn ghosts_never_change_lanes_but_are_respected() {
+        let mut ghost = car(1, 0, 0.0, 20.0, 25.0);
+        ghost.ghost = true;
+        // A car in lane 1 behind a slow one would like to move right, where
+        // the ghost is beside it: it must not cut the ghost off.
+        let log = TrafficSim::run(
+            road(2),
+            vec![
+                ghost,
+                car(2, 1, 3.0, 20.0, 25.0),
+                car(3, 1, 45.0, 9.0, 9.0),
+                car(4, 0, 200.0, 25.0, 25.0),
+            ],
+            100,
+        );
+        assert!(log.samples[0].iter().all(|s| s.lane == 0));
+        assert!(min_same_lane_gap(&road(2), &log).unwrap() > 3.0);
+    }
+}

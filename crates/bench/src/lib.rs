@@ -1,0 +1,7 @@
+//! `point-bench` is the POINT-style benchmark of point: it owns the
+//! instruction–scenario dataset (the procedural scenario generator with its
+//! logged traffic, the label rule, the pairs and the splits), and, built on
+//! it, the methods, the parallel runner and the paper-style reports. The
+//! `point-bench` binary is the command-line front end.
+
+pub mod dataset;

@@ -1,0 +1,125 @@
+//! The run record: one line of `results.jsonl` per (pair, method, latency).
+//!
+//! Everything except [`Timing`] is a pure function of the inputs, so two
+//! runs of the same selection give identical records for any `-j`; the
+//! determinism test compares records with `timing` removed.
+
+use serde::{Deserialize, Serialize};
+
+/// The headline scores of a run, extracted from the full metric report.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Scores {
+    /// no_ego_at_fault_collisions (0, 0.5 or 1).
+    pub no_at_fault_collisions: f64,
+    /// time_to_collision_within_bound (0 or 1).
+    pub ttc: f64,
+    /// drivable_area_compliance (0 or 1).
+    pub drivable: f64,
+    /// speed_limit_compliance (0–1).
+    pub speed_limit: f64,
+    /// driving_direction_compliance (0, 0.5 or 1).
+    pub direction: f64,
+    /// ego_progress_along_expert_route (0–1).
+    pub progress: f64,
+    /// ego_is_making_progress (0 or 1).
+    pub making_progress: f64,
+    /// ego_is_comfortable (0 or 1).
+    pub comfort: f64,
+    /// The closed-loop score.
+    pub score: f64,
+}
+
+/// What the LLM (or its offline stand-in) cost in a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LlmUsage {
+    /// Calls made.
+    pub calls: u32,
+    /// Prompt tokens.
+    pub prompt_tokens: u64,
+    /// Completion tokens.
+    pub completion_tokens: u64,
+    /// Latency modelled in simulation time before the schedule arrived (s).
+    pub sim_latency_s: f64,
+}
+
+/// Wall-clock figures: excluded from determinism.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Timing {
+    /// Wall time of the whole run (ms).
+    pub wall_ms: f64,
+    /// Measured LLM latency summed over calls (ms).
+    pub llm_wall_ms: f64,
+}
+
+/// A compact summary of what the schedule interpreter and safety layer did.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TraceSummary {
+    /// Step ids entered, in order.
+    pub steps_entered: Vec<String>,
+    /// Ticks per planner kind.
+    pub planner_ticks: std::collections::BTreeMap<String, u32>,
+    /// Ticks where the active planner reported Blocked.
+    pub blocked_ticks: u32,
+    /// Safety-layer interventions.
+    pub interventions: u32,
+    /// Timeouts taken.
+    pub timeouts: u32,
+    /// Guard interrupts.
+    pub guard_interrupts: u32,
+    /// How the schedule ended ("completed", "aborted", "running", ...).
+    pub outcome: String,
+}
+
+/// One run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// Unique key of the run: `pair/method/latency`.
+    pub key: String,
+    /// Pair id.
+    pub pair_id: String,
+    /// Instruction id.
+    pub instruction_id: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Ego start lane, from the right.
+    pub ego_lane: usize,
+    /// Method name as selected (`ours`, `idm`, `single:change_left`, ...).
+    pub method: String,
+    /// The method's category in Table 1.
+    pub category: String,
+    /// LLM backend (`oracle`, `rules`, `local`, `replay:...`, a URL) or `-`.
+    pub llm: String,
+    /// Model name or `-`.
+    pub model: String,
+    /// Modelled LLM latency (s).
+    pub latency_s: f64,
+    /// Labelled intents.
+    pub intents: Vec<String>,
+    /// Traffic density tag.
+    pub density: String,
+    /// Labelled behaviour sequence.
+    pub label: Vec<String>,
+    /// Predicted behaviour sequence, for methods that predict one.
+    pub predicted: Option<Vec<String>>,
+    /// Predicted == label, for methods that predict one.
+    pub intent_correct: Option<bool>,
+    /// The interpretation fell back to lane keeping.
+    pub fallback: bool,
+    /// Headline scores.
+    pub scores: Scores,
+    /// Behaviours completed in order / total, and whether realized.
+    pub realization: crate::realization::Realization,
+    /// LLM usage.
+    pub llm_usage: LlmUsage,
+    /// Simulated steps.
+    pub steps: u32,
+    /// Trace summary.
+    pub trace: TraceSummary,
+    /// The full metric report.
+    pub metrics: serde_json::Value,
+    /// Error that ended the run early, if any (the run still counts, as a
+    /// failure).
+    pub error: Option<String>,
+    /// Wall-clock figures (not deterministic).
+    pub timing: Timing,
+}

@@ -1,0 +1,332 @@
+//! Aggregates run records into `summary.json`, `table.md` and `table.csv`:
+//! Table 1 (one row per method), Table 2 (ablations), breakdowns per intent
+//! and per density, the latency sweep and a timing block.
+
+use crate::record::RunRecord;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+/// Means over a group of runs.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Aggregate {
+    /// Runs in the group.
+    pub runs: usize,
+    /// Fraction realized.
+    pub realization: f64,
+    /// Mean no-at-fault-collision score.
+    pub collision: f64,
+    /// Mean TTC score.
+    pub ttc: f64,
+    /// Mean drivable-area score.
+    pub drivable: f64,
+    /// Mean speed-limit score.
+    pub speed: f64,
+    /// Mean driving-direction score.
+    pub direction: f64,
+    /// Mean progress score.
+    pub progress: f64,
+    /// Mean comfort score.
+    pub comfort: f64,
+    /// Mean closed-loop score.
+    pub score: f64,
+    /// Intent recognition accuracy over runs that predict a sequence.
+    pub intent: Option<f64>,
+    /// Fraction of runs that fell back to lane keeping.
+    pub fallback: f64,
+    /// Mean LLM calls per scenario.
+    pub llm_calls: f64,
+    /// Fraction of runs with an at-fault collision.
+    pub at_fault_rate: f64,
+    /// Runs that ended with an error.
+    pub errors: usize,
+}
+
+impl Aggregate {
+    /// Aggregates `runs`.
+    pub fn of<'a>(runs: impl IntoIterator<Item = &'a RunRecord>) -> Self {
+        let runs: Vec<&RunRecord> = runs.into_iter().collect();
+        let n = runs.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&RunRecord) -> f64| runs.iter().map(|r| f(r)).sum::<f64>() / n;
+        let predicted: Vec<bool> = runs.iter().filter_map(|r| r.intent_correct).collect();
+        Aggregate {
+            runs: runs.len(),
+            realization: mean(&|r| r.realization.realized as u8 as f64),
+            collision: mean(&|r| r.scores.no_at_fault_collisions),
+            ttc: mean(&|r| r.scores.ttc),
+            drivable: mean(&|r| r.scores.drivable),
+            speed: mean(&|r| r.scores.speed_limit),
+            direction: mean(&|r| r.scores.direction),
+            progress: mean(&|r| r.scores.progress),
+            comfort: mean(&|r| r.scores.comfort),
+            score: mean(&|r| r.scores.score),
+            intent: (!predicted.is_empty())
+                .then(|| predicted.iter().filter(|&&c| c).count() as f64 / predicted.len() as f64),
+            fallback: mean(&|r| r.fallback as u8 as f64),
+            llm_calls: mean(&|r| r.llm_usage.calls as f64),
+            at_fault_rate: mean(&|r| (r.scores.no_at_fault_collisions < 1.0) as u8 as f64),
+            errors: runs.iter().filter(|r| r.error.is_some()).count(),
+        }
+    }
+}
+
+/// Wall-clock figures of a bench invocation.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TimingBlock {
+    /// Runs executed in this invocation (resumed ones excluded).
+    pub runs_executed: usize,
+    /// Total wall time (s).
+    pub wall_s: f64,
+    /// Runs per second.
+    pub runs_per_s: f64,
+    /// Mean wall ms per simulated step over executed runs.
+    pub ms_per_step: f64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// The whole summary.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Summary {
+    /// Per method label (`method` plus `llm` where relevant), Table 1.
+    pub methods: BTreeMap<String, Aggregate>,
+    /// Method label -> category.
+    pub categories: BTreeMap<String, String>,
+    /// Per method label, per intent.
+    pub by_intent: BTreeMap<String, BTreeMap<String, Aggregate>>,
+    /// Per method label, per density.
+    pub by_density: BTreeMap<String, BTreeMap<String, Aggregate>>,
+    /// Per method label, per modelled latency (s, as text).
+    pub by_latency: BTreeMap<String, BTreeMap<String, Aggregate>>,
+    /// Timing of the invocation that wrote this summary.
+    pub timing: TimingBlock,
+}
+
+/// The row label of a run: the method, plus its LLM backend for LLM methods.
+pub fn label(r: &RunRecord) -> String {
+    if r.llm == "-" {
+        r.method.clone()
+    } else {
+        format!("{} [{}]", r.method, r.llm)
+    }
+}
+
+fn intent_key(r: &RunRecord) -> String {
+    r.intents.join("+")
+}
+
+/// Builds the summary of `records` (latency 0 only for Tables 1 and 2 and the
+/// breakdowns; every latency for the sweep).
+pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
+    let mut s = Summary {
+        timing,
+        ..Default::default()
+    };
+    let mut groups: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+    let mut sweep: BTreeMap<String, BTreeMap<String, Vec<&RunRecord>>> = BTreeMap::new();
+    for r in records {
+        sweep
+            .entry(label(r))
+            .or_default()
+            .entry(format!("{}", r.latency_s))
+            .or_default()
+            .push(r);
+        if r.latency_s == 0.0 {
+            groups.entry(label(r)).or_default().push(r);
+        }
+        s.categories.insert(label(r), r.category.clone());
+    }
+    for (m, runs) in &groups {
+        s.methods.insert(m.clone(), Aggregate::of(runs.iter().copied()));
+        let mut by_intent: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        let mut by_density: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        for r in runs {
+            by_intent.entry(intent_key(r)).or_default().push(r);
+            by_density.entry(r.density.clone()).or_default().push(r);
+        }
+        s.by_intent.insert(
+            m.clone(),
+            by_intent
+                .into_iter()
+                .map(|(k, v)| (k, Aggregate::of(v)))
+                .collect(),
+        );
+        s.by_density.insert(
+            m.clone(),
+            by_density
+                .into_iter()
+                .map(|(k, v)| (k, Aggregate::of(v)))
+                .collect(),
+        );
+    }
+    for (m, lat) in sweep {
+        if lat.len() > 1 {
+            s.by_latency.insert(
+                m,
+                lat.into_iter().map(|(k, v)| (k, Aggregate::of(v))).collect(),
+            );
+        }
+    }
+    s
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1}", 100.0 * x)
+}
+
+fn opt_pct(x: Option<f64>) -> String {
+    x.map_or("–".into(), pct)
+}
+
+/// Table 1 as Markdown.
+pub fn table1(s: &Summary) -> String {
+    let mut out = String::new();
+    out.push_str("| method | category | REA ↑ | collision ↑ | TTC ↑ | drivable ↑ | speed ↑ | direction ↑ | progress ↑ | intent ↑ | score ↑ | LLM calls | runs |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (m, a) in &s.methods {
+        let _ = writeln!(
+            out,
+            "| {m} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |",
+            s.categories.get(m).map_or("", String::as_str),
+            pct(a.realization),
+            pct(a.collision),
+            pct(a.ttc),
+            pct(a.drivable),
+            pct(a.speed),
+            pct(a.direction),
+            pct(a.progress),
+            opt_pct(a.intent),
+            pct(a.score),
+            a.llm_calls,
+            a.runs
+        );
+    }
+    out
+}
+
+/// Table 2 (ablations) as Markdown: context on/off for intent recognition,
+/// and each single planner against scheduling for realization.
+pub fn table2(s: &Summary) -> String {
+    let mut out = String::new();
+    out.push_str("| ablation | method | intent ↑ | REA ↑ | collision ↑ | score ↑ |\n|---|---|---|---|---|---|\n");
+    for (m, a) in &s.methods {
+        let kind = if m.starts_with("ours") {
+            if m.contains("no-context") {
+                "w.o. context"
+            } else {
+                "scheduling (full)"
+            }
+        } else if m.starts_with("single:") {
+            "single planner"
+        } else {
+            continue;
+        };
+        let _ = writeln!(
+            out,
+            "| {kind} | {m} | {} | {} | {} | {} |",
+            opt_pct(a.intent),
+            pct(a.realization),
+            pct(a.collision),
+            pct(a.score)
+        );
+    }
+    out
+}
+
+fn breakdown(title: &str, table: &BTreeMap<String, BTreeMap<String, Aggregate>>) -> String {
+    let mut out = format!("| method | {title} | runs | REA ↑ | intent ↑ | collision ↑ |\n|---|---|---|---|---|---|\n");
+    for (m, rows) in table {
+        for (k, a) in rows {
+            let _ = writeln!(
+                out,
+                "| {m} | {k} | {} | {} | {} | {} |",
+                a.runs,
+                pct(a.realization),
+                opt_pct(a.intent),
+                pct(a.collision)
+            );
+        }
+    }
+    out
+}
+
+fn latency_table(s: &Summary) -> String {
+    let mut out = String::from(
+        "| method | latency (s) | REA ↑ | collision ↑ | TTC ↑ |\n|---|---|---|---|---|\n",
+    );
+    for (m, rows) in &s.by_latency {
+        let mut rows: Vec<_> = rows.iter().collect();
+        rows.sort_by(|a, b| {
+            a.0.parse::<f64>()
+                .unwrap_or(0.0)
+                .total_cmp(&b.0.parse::<f64>().unwrap_or(0.0))
+        });
+        for (k, a) in rows {
+            let _ = writeln!(
+                out,
+                "| {m} | {k} | {} | {} | {} |",
+                pct(a.realization),
+                pct(a.collision),
+                pct(a.ttc)
+            );
+        }
+    }
+    out
+}
+
+/// The timing block as Markdown.
+pub fn timing(t: &TimingBlock) -> String {
+    format!(
+        "| runs executed | threads | wall (s) | runs/s | ms per simulated step |\n|---|---|---|---|---|\n| {} | {} | {:.1} | {:.2} | {:.3} |\n",
+        t.runs_executed, t.threads, t.wall_s, t.runs_per_s, t.ms_per_step
+    )
+}
+
+/// The full Markdown report.
+pub fn markdown(s: &Summary) -> String {
+    let mut out = String::new();
+    out.push_str("## Table 1: methods\n\n");
+    out.push_str(&table1(s));
+    out.push_str("\n## Table 2: ablations\n\n");
+    out.push_str(&table2(s));
+    if !s.by_latency.is_empty() {
+        out.push_str("\n## LLM latency sweep\n\n");
+        out.push_str(&latency_table(s));
+    }
+    out.push_str("\n## Per intent\n\n");
+    out.push_str(&breakdown("intent", &s.by_intent));
+    out.push_str("\n## Per density\n\n");
+    out.push_str(&breakdown("density", &s.by_density));
+    out.push_str("\n## Timing\n\n");
+    out.push_str(&timing(&s.timing));
+    out
+}
+
+/// Table 1 as CSV.
+pub fn csv(s: &Summary) -> String {
+    let mut out = String::from(
+        "method,category,runs,realization,collision,ttc,drivable,speed,direction,progress,comfort,intent,score,llm_calls,fallback,errors\n",
+    );
+    for (m, a) in &s.methods {
+        let _ = writeln!(
+            out,
+            "\"{m}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{:.4},{:.3},{:.4},{}",
+            s.categories.get(m).map_or("", String::as_str),
+            a.runs,
+            a.realization,
+            a.collision,
+            a.ttc,
+            a.drivable,
+            a.speed,
+            a.direction,
+            a.progress,
+            a.comfort,
+            a.intent.map_or(String::new(), |x| format!("{x:.4}")),
+            a.score,
+            a.llm_calls,
+            a.fallback,
+            a.errors
+        );
+    }
+    out
+}

@@ -1,0 +1,152 @@
+//! From Frenet plans to a world-frame rear-axle trajectory.
+//!
+//! The longitudinal plan gives s(t), ṡ(t), s̈(t) and the lateral plan d(t),
+//! ḋ(t), d̈(t). With the path's heading θ_r(s) and curvature κ_r(s), the
+//! spatial derivatives are `d' = ḋ/ṡ` and `d'' = (d̈ − d' s̈)/ṡ²`, and the
+//! standard Frenet-to-Cartesian relations (κ_r' ≈ 0) give
+//!
+//! ```text
+//! p      = p_r(s) + d·n_r(s)
+//! Δθ     = atan(d' / (1 − κ_r d))
+//! θ      = θ_r + Δθ
+//! v      = ṡ (1 − κ_r d) / cos Δθ
+//! κ      = [ (d'' + κ_r d' tan Δθ) cos²Δθ / (1 − κ_r d) + κ_r ] · cos Δθ / (1 − κ_r d)
+//! ```
+//!
+//! Below a crawl speed ṡ is floored when dividing, so a standing vehicle
+//! gets a finite heading and curvature (the lateral QP keeps ḋ near zero
+//! there anyway); the curvature is clipped to what the steering allows.
+
+use crate::lateral::LateralPlan;
+use crate::longitudinal::SpeedPlan;
+use crate::reference::ReferencePath;
+use point_sim::{Pose, Trajectory, TrajectoryPoint};
+
+/// Speed floor for dividing by ṡ (m/s).
+pub const CRAWL_SPEED: f64 = 0.5;
+
+/// Maps the plans to a trajectory: sample k at `t0 + k·dt`, arc length
+/// `s0 + speed.s[k]` and offset `lateral.d[k]`.
+pub fn to_trajectory(
+    path: &ReferencePath,
+    t0: f64,
+    s0: f64,
+    dt: f64,
+    speed: &SpeedPlan,
+    lateral: &LateralPlan,
+    max_curvature: f64,
+) -> Trajectory {
+    let line = path.line();
+    let n = speed.s.len().min(lateral.d.len());
+    let points = (0..n)
+        .map(|k| {
+            let s = s0 + speed.s[k];
+            let (s_dot, s_ddot) = (speed.v[k].max(0.0), speed.a[k]);
+            let (d, d_dot, d_ddot) = (lateral.d[k], lateral.d_dot[k], lateral.d_ddot[k]);
+            let ref_pose = line.pose_at(s);
+            let kappa_r = line.curvature_at(s);
+            let one_minus = (1.0 - kappa_r * d).max(0.1);
+            let sd = s_dot.max(CRAWL_SPEED);
+            let d1 = d_dot / sd;
+            let d2 = (d_ddot - d1 * s_ddot) / (sd * sd);
+            let tan_dt = d1 / one_minus;
+            let dtheta = tan_dt.atan();
+            let cos_dt = dtheta.cos();
+            let kappa = ((d2 + kappa_r * d1 * tan_dt) * cos_dt * cos_dt / one_minus + kappa_r)
+                * cos_dt
+                / one_minus;
+            let p = ref_pose.position() + ref_pose.left() * d;
+            TrajectoryPoint {
+                t: t0 + k as f64 * dt,
+                pose: Pose::new(
+                    p.x,
+                    p.y,
+                    point_sim::geometry::wrap_angle(ref_pose.heading + dtheta),
+                ),
+                v: s_dot * one_minus / cos_dt,
+                a: s_ddot,
+                curvature: kappa.clamp(-max_curvature, max_curvature),
+            }
+        })
+        .collect();
+    Trajectory::new(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use point_sim::lane_graph::road_from_reference;
+    use point_sim::polyline::Polyline;
+    use point_sim::{LaneGraph, LaneId, Vec2};
+
+    fn arc_map(r: f64) -> LaneGraph {
+        let line = Polyline::new(
+            (0..=200)
+                .map(|k| {
+                    let t = k as f64 * 0.005;
+                    Vec2::new(r * t.sin(), r * (1.0 - t.cos()))
+                })
+                .collect(),
+        )
+        .unwrap();
+        LaneGraph::new(road_from_reference(&line, 1, 3.5, 20.0)).unwrap()
+    }
+
+    #[test]
+    fn on_the_centerline_it_reproduces_the_lane() {
+        let map = arc_map(200.0);
+        let path = ReferencePath::build(&map, LaneId(0), &[], 100.0);
+        let speed = SpeedPlan {
+            s: (0..=40).map(|k| k as f64).collect(),
+            v: vec![10.0; 41],
+            a: vec![0.0; 41],
+            slacks: Default::default(),
+        };
+        let lat = LateralPlan::hold(0.0, 40);
+        let tr = to_trajectory(&path, 3.0, 10.0, 0.1, &speed, &lat, 0.5);
+        assert_eq!(tr.points.len(), 41);
+        assert!((tr.points[40].t - 7.0).abs() < 1e-12);
+        for p in &tr.points {
+            assert!((p.curvature - 1.0 / 200.0).abs() < 1e-4, "{}", p.curvature);
+            assert!((p.v - 10.0).abs() < 1e-9);
+            let f = path.to_frenet(&p.pose);
+            assert!(f.d.abs() < 1e-6 && f.heading_error.abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn a_constant_offset_on_a_curve_has_the_offset_curvature() {
+        // d = 1 m left of a left turn of radius 200: radius 199, and the
+        // speed along the offset path is ṡ(1 − κd).
+        let map = arc_map(200.0);
+        let path = ReferencePath::build(&map, LaneId(0), &[], 100.0);
+        let speed = SpeedPlan {
+            s: (0..=40).map(|k| k as f64).collect(),
+            v: vec![10.0; 41],
+            a: vec![0.0; 41],
+            slacks: Default::default(),
+        };
+        let lat = LateralPlan::hold(1.0, 40);
+        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, &speed, &lat, 0.5);
+        let p = tr.points[20];
+        assert!((p.curvature - 1.0 / 199.0).abs() < 1e-4, "{}", p.curvature);
+        assert!((p.v - 10.0 * (1.0 - 1.0 / 200.0)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn lateral_motion_tilts_the_heading() {
+        let map = arc_map(1e6);
+        let path = ReferencePath::build(&map, LaneId(0), &[], 100.0);
+        let speed = SpeedPlan {
+            s: (0..=40).map(|k| k as f64).collect(),
+            v: vec![10.0; 41],
+            a: vec![0.0; 41],
+            slacks: Default::default(),
+        };
+        let mut lat = LateralPlan::hold(0.0, 40);
+        lat.d_dot = vec![1.0; 41];
+        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, &speed, &lat, 0.5);
+        let he = path.to_frenet(&tr.points[3].pose).heading_error;
+        assert!((he - (0.1f64).atan()).abs() < 1e-6, "{he}");
+    }
+}

@@ -1,0 +1,209 @@
+//! Consistency: the steps realize the declared behaviour sequence, and
+//! predicates can change value under the planner that runs while they are
+//! checked.
+
+use super::facts::{Facts, Tri};
+use super::lanes::Flow;
+use super::StepIndex;
+use crate::ast::*;
+use crate::context::Context;
+use crate::diagnostic::{Code, Diagnostic};
+
+/// The main path: from the first step along `next`, stopping at the end or
+/// at a step already visited.
+pub(crate) fn main_path(s: &Schedule, index: &StepIndex<'_>) -> Vec<usize> {
+    let mut path = Vec::new();
+    let mut cur = (!s.steps.is_empty()).then_some(0);
+    while let Some(i) = cur {
+        if path.contains(&i) {
+            break;
+        }
+        path.push(i);
+        cur = s.steps[i].next.as_deref().and_then(|n| index.get(n));
+    }
+    path
+}
+
+fn names(bs: &[Behaviour]) -> String {
+    let v: Vec<&str> = bs.iter().map(|b| b.name()).collect();
+    format!("[{}]", v.join(", "))
+}
+
+pub(super) fn behaviours(s: &Schedule, index: &StepIndex<'_>, out: &mut Vec<Diagnostic>) {
+    if s.steps.is_empty() {
+        return;
+    }
+    let path = main_path(s, index);
+    let realized: Vec<Behaviour> = path.iter().map(|&i| s.steps[i].plan.behaviour()).collect();
+    if s.behaviours.is_empty() {
+        out.push(Diagnostic::new(
+            Code::BehaviourMismatch,
+            "/behaviours",
+            "the behaviour sequence is empty",
+            format!(
+                "declare the behaviours the steps realize, in order: `behaviours {}`",
+                names(&realized)
+            ),
+        ));
+        return;
+    }
+    if realized == s.behaviours {
+        return;
+    }
+    let k = realized
+        .iter()
+        .zip(&s.behaviours)
+        .take_while(|(a, b)| a == b)
+        .count();
+    let pointer = match path.get(k) {
+        Some(&i) if k < s.behaviours.len() => format!("/steps/{i}/plan"),
+        Some(&i) => format!("/steps/{i}"),
+        None => format!("/behaviours/{}", k.min(s.behaviours.len() - 1)),
+    };
+    let detail = match (realized.get(k), s.behaviours.get(k)) {
+        (Some(r), Some(d)) => format!(
+            "behaviour {} is declared as `{}`, but the step there runs `{}`",
+            k + 1,
+            d.name(),
+            r.name()
+        ),
+        (None, Some(d)) => format!(
+            "the steps end before behaviour {} (`{}`)",
+            k + 1,
+            d.name()
+        ),
+        (Some(r), None) => format!(
+            "the steps go on with `{}` after the declared sequence ends",
+            r.name()
+        ),
+        (None, None) => String::new(),
+    };
+    out.push(Diagnostic::new(
+        Code::BehaviourMismatch,
+        pointer,
+        format!(
+            "the steps realize {} but the declared behaviour sequence is {}: {detail}",
+            names(&realized),
+            names(&s.behaviours)
+        ),
+        "the steps reached from the first one by `next` must run the declared behaviours in order (a repeated step counts once; holding planners do not count)",
+    ));
+}
+
+fn lanes_of(flow: Option<&Flow>, i: usize) -> Option<Vec<usize>> {
+    flow.map(|f| f.entry[i].iter().copied().collect())
+}
+
+pub(super) fn predicates(
+    s: &Schedule,
+    ctx: &Context,
+    flow: Option<&Flow>,
+    out: &mut Vec<Diagnostic>,
+) {
+    let reachable: Vec<bool> = match flow {
+        Some(f) => f.entry.iter().map(|e| !e.is_empty()).collect(),
+        None => vec![true; s.steps.len()],
+    };
+    for (i, st) in s.steps.iter().enumerate() {
+        if !reachable[i] {
+            continue;
+        }
+        let first = i == 0;
+        if let Some(start) = &st.start {
+            let facts = Facts {
+                lanes: lanes_of(flow, i),
+                lane_count: ctx.lane_count,
+                speed_limit: ctx.speed_limit,
+                speed: if first { ctx.ego_speed } else { None },
+                planner: Some(&start.hold),
+                max_elapsed: st.timeout.after,
+            };
+            judge(
+                &facts,
+                &start.when,
+                format!("/steps/{i}/start/when"),
+                &format!("the start condition of step `{}`", st.id),
+                "when the step is entered, so the wait ends at once",
+                out,
+            );
+        }
+        let facts = Facts {
+            lanes: lanes_of(flow, i),
+            lane_count: ctx.lane_count,
+            speed_limit: ctx.speed_limit,
+            speed: if first && st.start.is_none() {
+                ctx.ego_speed
+            } else {
+                None
+            },
+            planner: Some(&st.plan),
+            max_elapsed: st.timeout.after,
+        };
+        judge(
+            &facts,
+            &st.done,
+            format!("/steps/{i}/done"),
+            &format!("the completion predicate of step `{}`", st.id),
+            "when the step starts, so it completes at once",
+            out,
+        );
+    }
+    for (g, guard) in s.guards.iter().enumerate() {
+        let facts = Facts {
+            lanes: lanes_of(flow, 0),
+            lane_count: ctx.lane_count,
+            speed_limit: ctx.speed_limit,
+            speed: ctx.ego_speed,
+            planner: s.steps.first().map(|st| &st.plan),
+            max_elapsed: f64::INFINITY,
+        };
+        if facts.at_start(&guard.when) == Tri::True {
+            out.push(Diagnostic::new(
+                Code::ConstantPredicate,
+                format!("/guards/{g}/when"),
+                format!(
+                    "guard `{}` already holds when the schedule starts, so it interrupts at once",
+                    guard.id
+                ),
+                "a guard should watch for something that is not yet the case",
+            ));
+        }
+    }
+}
+
+fn judge(
+    facts: &Facts<'_>,
+    p: &Predicate,
+    pointer: String,
+    what: &str,
+    at_once: &str,
+    out: &mut Vec<Diagnostic>,
+) {
+    let planner = facts.planner.map_or("?", |c| c.behaviour().name());
+    let reach = facts.during(p);
+    if facts.at_start(p) == Tri::True {
+        out.push(Diagnostic::new(
+            Code::ConstantPredicate,
+            pointer,
+            format!("{what} already holds {at_once}"),
+            "check for something that becomes true later, e.g. a gap opening or a lane reached",
+        ));
+    } else if !reach.may_false {
+        out.push(Diagnostic::new(
+            Code::ConstantPredicate,
+            pointer,
+            format!("{what} always holds while `{planner}` runs"),
+            "a predicate that is always true does not wait for anything",
+        ));
+    } else if !reach.may_true {
+        out.push(Diagnostic::new(
+            Code::ImpossiblePredicate,
+            pointer,
+            format!(
+                "{what} cannot become true while `{planner}` runs: {}",
+                reach.why_never.unwrap_or_default()
+            ),
+            "wait for something the step's planner can bring about, or change the planner; as it is, only the timeout ends the step",
+        ));
+    }
+}

@@ -1,0 +1,214 @@
+//! The compiler from a behaviour sequence to a schedule with sensible
+//! default triggers: gap acceptance before lane changes, completion on
+//! "planner done or goal reached", and timeouts within the horizon. The
+//! offline LLM stand-ins, the few-shot examples and the tests use it; for
+//! any behaviour sequence that stays on the road in `ctx`, the result
+//! passes the checker without findings (property-tested).
+
+use crate::ast::*;
+use crate::context::Context;
+
+/// Default speed limit when the context has none (m/s).
+pub const DEFAULT_SPEED_LIMIT: f64 = 30.0;
+/// Default horizon when the context has none (s).
+pub const DEFAULT_HORIZON: f64 = 60.0;
+/// Accepted gap ahead in the target lane before a change (m).
+pub const GAP_FRONT: f64 = 15.0;
+/// Accepted gap behind in the target lane before a change (m).
+pub const GAP_REAR: f64 = 10.0;
+/// Accepted time to collision with the target lane's rear vehicle (s).
+pub const TTC_REAR: f64 = 4.0;
+/// Acceleration used by compiled `accelerate` steps (m/s²).
+pub const ACCEL: f64 = 1.5;
+/// Deceleration used by compiled `decelerate` steps (m/s²).
+pub const DECEL: f64 = 2.0;
+
+fn q(value: f64, unit: Unit) -> Quantity {
+    Quantity::value(value, unit)
+}
+
+fn done_status() -> Predicate {
+    Predicate::PlannerIs {
+        status: Status::Done,
+    }
+}
+
+fn round_half(v: f64) -> f64 {
+    (v * 2.0).round() / 2.0
+}
+
+/// Compiles a behaviour sequence into a schedule. An empty sequence gives
+/// a single lane-keeping step.
+pub fn compile(behaviours: &[Behaviour], ctx: &Context) -> Schedule {
+    let behaviours: Vec<Behaviour> = if behaviours.is_empty() {
+        vec![Behaviour::KeepLane]
+    } else {
+        behaviours.to_vec()
+    };
+    let limit = ctx.speed_limit.unwrap_or(DEFAULT_SPEED_LIMIT).clamp(1.0, 70.0);
+    let horizon = ctx.horizon.unwrap_or(DEFAULT_HORIZON).max(0.2);
+    let ids: Vec<String> = behaviours
+        .iter()
+        .enumerate()
+        .map(|(i, b)| format!("{}_{}", b.name(), i + 1))
+        .collect();
+    let steps = behaviours
+        .iter()
+        .enumerate()
+        .map(|(i, &b)| {
+            let known_speed = if i == 0 { ctx.ego_speed } else { None };
+            let next = ids.get(i + 1).cloned();
+            step(b, ids[i].clone(), next, known_speed, limit, horizon)
+        })
+        .collect();
+    let names: Vec<&str> = behaviours.iter().map(|b| b.name()).collect();
+    Schedule {
+        version: VERSION,
+        behaviours,
+        steps,
+        guards: Vec::new(),
+        rationale: format!("Default schedule for: {}.", names.join(", ")),
+    }
+}
+
+fn lane_change(left: bool, id: String, next: Option<String>, horizon: f64) -> Step {
+    let (lane, slot, plan) = if left {
+        (
+            Lane::Left,
+            VehicleRef::LeftRear,
+            PlannerCall::ChangeLeft { target_speed: None },
+        )
+    } else {
+        (
+            Lane::Right,
+            VehicleRef::RightRear,
+            PlannerCall::ChangeRight { target_speed: None },
+        )
+    };
+    let gap = |side| Quantity::Gap { lane, side };
+    Step {
+        id,
+        plan,
+        capture: Vec::new(),
+        start: Some(StartCondition {
+            when: Predicate::all(vec![
+                Predicate::compare(gap(GapSide::Front), CmpOp::Ge, q(GAP_FRONT, Unit::M)),
+                Predicate::compare(gap(GapSide::Rear), CmpOp::Ge, q(GAP_REAR, Unit::M)),
+                Predicate::compare(
+                    Quantity::Ttc { vehicle: slot },
+                    CmpOp::Gt,
+                    q(TTC_REAR, Unit::S),
+                ),
+            ]),
+            hold: PlannerCall::keep_lane(),
+        }),
+        done: Predicate::all(vec![
+            Predicate::InLane {
+                lane: LaneRef::Target,
+            },
+            done_status(),
+        ]),
+        debounce: None,
+        repeat: None,
+        timeout: Timeout {
+            after: horizon.min(12.0),
+            then: OnTimeout::Abort,
+        },
+        next,
+    }
+}
+
+fn step(
+    b: Behaviour,
+    id: String,
+    next: Option<String>,
+    known_speed: Option<f64>,
+    limit: f64,
+    horizon: f64,
+) -> Step {
+    let simple = |plan: PlannerCall, done: Predicate, after: f64| Step {
+        id: id.clone(),
+        plan,
+        capture: Vec::new(),
+        start: None,
+        done,
+        debounce: None,
+        repeat: None,
+        timeout: Timeout {
+            after,
+            then: OnTimeout::Skip,
+        },
+        next: next.clone(),
+    };
+    match b {
+        Behaviour::KeepLane => {
+            let hold = (0.5 * horizon).min(4.0);
+            simple(
+                PlannerCall::keep_lane(),
+                Predicate::compare(Quantity::Elapsed, CmpOp::Ge, q(hold, Unit::S)),
+                (hold + 1.0).min(horizon),
+            )
+        }
+        Behaviour::ChangeLeft => lane_change(true, id, next, horizon),
+        Behaviour::ChangeRight => lane_change(false, id, next, horizon),
+        Behaviour::Accelerate => {
+            let target = limit;
+            let reached = (target - 0.5).max(0.0);
+            let done = match known_speed {
+                Some(v) if v >= reached => done_status(),
+                _ => Predicate::any(vec![
+                    done_status(),
+                    Predicate::compare(Quantity::Speed, CmpOp::Ge, q(reached, Unit::MPerS)),
+                ]),
+            };
+            let dv = target - known_speed.unwrap_or(0.0);
+            simple(
+                PlannerCall::Accelerate {
+                    target_speed: target,
+                    accel: ACCEL,
+                },
+                done,
+                (dv.max(0.0) / ACCEL + 3.0).max(3.0).min(horizon),
+            )
+        }
+        Behaviour::Decelerate => {
+            let reference = known_speed.unwrap_or(limit).min(limit);
+            let target = round_half(0.5 * reference);
+            let reached = target + 0.5;
+            let done = match known_speed {
+                Some(v) if v <= reached => done_status(),
+                _ => Predicate::any(vec![
+                    done_status(),
+                    Predicate::compare(Quantity::Speed, CmpOp::Le, q(reached, Unit::MPerS)),
+                ]),
+            };
+            simple(
+                PlannerCall::Decelerate {
+                    target_speed: target,
+                    decel: DECEL,
+                    stop_at: None,
+                },
+                done,
+                ((reference - target).max(0.0) / DECEL + 3.0)
+                    .max(3.0)
+                    .min(horizon),
+            )
+        }
+    }
+}
+
+/// Whether a behaviour sequence stays on the road from the context's ego
+/// lane (true when the context does not know the lanes).
+pub fn is_legal(behaviours: &[Behaviour], ctx: &Context) -> bool {
+    let (Some(n), Some(mut lane)) = (ctx.lane_count, ctx.ego_lane) else {
+        return true;
+    };
+    for b in behaviours {
+        let next = lane as i64 + b.lane_delta();
+        if next < 0 || next as usize >= n {
+            return false;
+        }
+        lane = next as usize;
+    }
+    true
+}
