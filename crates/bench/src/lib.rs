@@ -5,3 +5,10 @@
 //! `point-bench` binary is the command-line front end.
 
 pub mod dataset;
+pub mod interpretation;
+pub mod method;
+pub mod realization;
+pub mod record;
+pub mod report;
+pub mod runner;
+pub mod scheduled;

@@ -1,1 +1,175 @@
-fn main() {}
+//! `point-bench`: the POINT benchmark runner and the schedule DSL tools.
+//!
+//! With no arguments it runs the `dev` split offline for `ours` (with the
+//! `oracle` and `rules` interpreters), the specialized baselines and the five
+//! single-planner ablations, prints Table 1 and Table 2 and writes the
+//! output directory.
+
+use clap::{Args, Parser, Subcommand};
+use miette::{IntoDiagnostic, Result, miette};
+use point_bench::dataset::{self, Split};
+use point_bench::method::{LlmSpec, Method};
+use point_bench::report;
+use point_bench::runner::{self, Filter, RunConfig};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "point-bench",
+    version,
+    about = "The POINT benchmark: instruction-driven driving, scheduled over verifiable planners",
+    long_about = "Runs the POINT-style benchmark (instruction x scenario x start-lane pairs) for point's \
+                  scheduling method and its baselines, in closed loop, and reports nuPlan-style metrics, \
+                  instruction realization and intent recognition.\n\nWith no subcommand it runs `run` with \
+                  its defaults: the dev split, offline."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run the benchmark (the default).
+    Run(RunArgs),
+    /// Dataset maintenance: regenerate or verify the committed files.
+    Dataset {
+        #[command(subcommand)]
+        action: DatasetAction,
+        /// Dataset directory.
+        #[arg(long, default_value_os_t = dataset::default_data_dir())]
+        data: PathBuf,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum DatasetAction {
+    /// Rewrite scenarios, pairs and splits from the generator.
+    Regenerate,
+    /// Check that regeneration reproduces the committed files byte for byte.
+    Verify,
+}
+
+#[derive(Args, Debug, Clone)]
+struct RunArgs {
+    /// Split: dev, smoke or real.
+    #[arg(long, default_value = "dev")]
+    split: String,
+    /// Comma-separated methods: ours, ours:no-context, single:<planner> (or single:*), idm, pdm-closed, log-replay.
+    #[arg(long, default_value = "ours,idm,pdm-closed,log-replay,single:*")]
+    methods: String,
+    /// Interpreter backends for LLM-based methods, comma-separated: oracle, rules.
+    #[arg(long, default_value = "oracle,rules")]
+    llm: String,
+    /// Also run the `ours` no-context ablation.
+    #[arg(long)]
+    no_context: bool,
+    /// Worker threads (default: the number of cores).
+    #[arg(short = 'j', long)]
+    jobs: Option<usize>,
+    /// Run at most this many pairs.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Pair filter, repeatable: intent=X, density=X, road=X, class=X, scenario=X, lanes=N, or a bare tag.
+    #[arg(long)]
+    filter: Vec<String>,
+    /// Seed recorded with the results.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Modelled LLM latencies in simulated seconds, comma-separated (e.g. 0,0.5,1,2,4,8); adds a latency table.
+    #[arg(long, default_value = "0")]
+    latency: String,
+    /// Output directory.
+    #[arg(long, default_value = "point-out")]
+    out: PathBuf,
+    /// Dataset directory.
+    #[arg(long, default_value_os_t = dataset::default_data_dir())]
+    data: PathBuf,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_split(s: &str) -> Result<Split> {
+    Split::ALL
+        .into_iter()
+        .find(|x| x.as_str() == s)
+        .ok_or_else(|| miette!("unknown split `{s}`; expected dev, smoke or real"))
+}
+
+fn run(args: RunArgs) -> Result<ExitCode> {
+    let mut methods = Method::parse_list(&args.methods).map_err(|e| miette!("--methods: {e}"))?;
+    if args.no_context && !methods.contains(&Method::Ours { context: false }) {
+        methods.push(Method::Ours { context: false });
+    }
+    let llms = LlmSpec::parse_list(&args.llm).map_err(|e| miette!("--llm: {e}"))?;
+    let latencies = args
+        .latency
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v >= 0.0)
+                .ok_or_else(|| miette!("--latency: `{s}` is not a non-negative number of seconds"))
+        })
+        .collect::<Result<Vec<f64>>>()?;
+    let filters = args
+        .filter
+        .iter()
+        .map(|f| Filter::parse(f).map_err(|e| miette!("--filter: {e}")))
+        .collect::<Result<Vec<_>>>()?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let cfg = RunConfig {
+        data_dir: args.data,
+        split: parse_split(&args.split)?,
+        methods,
+        llms,
+        jobs,
+        limit: args.limit,
+        filters,
+        seed: args.seed,
+        latencies,
+        out_dir: args.out.clone(),
+        progress: !args.quiet,
+    };
+    let outcome = runner::run(&cfg).into_diagnostic()?;
+    let s = &outcome.summary;
+    println!("## Table 1: methods\n\n{}", report::table1(s));
+    println!("## Table 2: ablations\n\n{}", report::table2(s));
+    println!("## Timing\n\n{}", report::timing(&s.timing));
+    if outcome.resumed > 0 {
+        println!("({} runs resumed from {})", outcome.resumed, args.out.join("results.jsonl").display());
+    }
+    println!(
+        "Wrote {}/{{results.jsonl,summary.json,table.md,table.csv}}",
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn main() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => run(cli.run),
+        Some(Command::Run(args)) => run(args),
+        Some(Command::Dataset { action, data }) => match action {
+            DatasetAction::Regenerate => {
+                let report = dataset::regenerate(&data).into_diagnostic()?;
+                println!("{report:?}");
+                Ok(ExitCode::SUCCESS)
+            }
+            DatasetAction::Verify => {
+                dataset::verify(&data).into_diagnostic()?;
+                println!("dataset in {} reproduces byte for byte", data.display());
+                Ok(ExitCode::SUCCESS)
+            }
+        },
+    }
+}

@@ -128,7 +128,9 @@ pub fn evaluate(
     for o in obs {
         let Some(e) = expected.get(k) else { break };
         let center = o.ego.center(vehicle);
-        let here = map.lane_at(&center).or_else(|| map.nearest_lane(&center, 3.0));
+        let here = map
+            .lane_at(&center)
+            .or_else(|| map.nearest_lane(&center, 3.0));
         let in_target = here.and_then(|h| lane_with_index(map, h.lane, target_index));
         let v = o.ego.v;
         let ok = match e {
@@ -237,7 +239,11 @@ mod tests {
             &Thresholds::default(),
         );
         assert!(r.realized);
-        assert!((r.completion_times[0] - 3.0).abs() < 1e-9, "{:?}", r.completion_times);
+        assert!(
+            (r.completion_times[0] - 3.0).abs() < 1e-9,
+            "{:?}",
+            r.completion_times
+        );
         // Only 0.5 s in the target lane: not realized.
         let short: Vec<_> = s[..26].to_vec();
         let r = evaluate(
@@ -285,7 +291,11 @@ mod tests {
         );
         // +2 m/s reached at i = 19 (v = 12.0); then −2 from 12.0 at v = 10.0.
         assert_eq!(r.completed, 2);
-        assert!((r.completion_times[0] - 2.0).abs() < 1e-6, "{:?}", r.completion_times);
+        assert!(
+            (r.completion_times[0] - 2.0).abs() < 1e-6,
+            "{:?}",
+            r.completion_times
+        );
         let r = evaluate(
             &history(&s),
             &map(),

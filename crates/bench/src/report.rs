@@ -137,7 +137,8 @@ pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
         s.categories.insert(label(r), r.category.clone());
     }
     for (m, runs) in &groups {
-        s.methods.insert(m.clone(), Aggregate::of(runs.iter().copied()));
+        s.methods
+            .insert(m.clone(), Aggregate::of(runs.iter().copied()));
         let mut by_intent: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
         let mut by_density: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
         for r in runs {
@@ -163,7 +164,9 @@ pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
         if lat.len() > 1 {
             s.by_latency.insert(
                 m,
-                lat.into_iter().map(|(k, v)| (k, Aggregate::of(v))).collect(),
+                lat.into_iter()
+                    .map(|(k, v)| (k, Aggregate::of(v)))
+                    .collect(),
             );
         }
     }
@@ -234,7 +237,9 @@ pub fn table2(s: &Summary) -> String {
 }
 
 fn breakdown(title: &str, table: &BTreeMap<String, BTreeMap<String, Aggregate>>) -> String {
-    let mut out = format!("| method | {title} | runs | REA ↑ | intent ↑ | collision ↑ |\n|---|---|---|---|---|---|\n");
+    let mut out = format!(
+        "| method | {title} | runs | REA ↑ | intent ↑ | collision ↑ |\n|---|---|---|---|---|---|\n"
+    );
     for (m, rows) in table {
         for (k, a) in rows {
             let _ = writeln!(

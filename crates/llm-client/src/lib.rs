@@ -1,10 +1,21 @@
-//! Schedule-agnostic LLM transport for point: the only place where a probabilistic model
-//! touches the system.
+//! The LLM client of point: the only place where a probabilistic model touches the system.
 //!
-//! This crate sends chat requests to language models and returns their raw replies with the
-//! accounting a run record needs (token usage, measured latency, attempts, the structured-output
-//! mode actually used). It knows nothing about schedules: the validation pipeline built on top
-//! of it treats every [`ChatReply::text`] as untrusted until its checker accepts it.
+//! Two layers. The **transport** (below) sends chat requests to language models and returns
+//! their raw replies with the accounting a run record needs (token usage, measured latency,
+//! attempts, the structured-output mode actually used); it knows nothing about schedules.
+//! On top of it, the **interpretation** layer turns a passenger instruction into a checked
+//! schedule and treats every [`ChatReply::text`] as untrusted until the DSL checker accepts it:
+//! - [`scene_text`]: the deterministic text scene description generated from the scene graph;
+//! - [`prompt`]: versioned prompt templates (`prompts/v1/*.md`) and the [`prompt::PromptBuilder`],
+//!   with few-shot examples compiled by the DSL compiler and the "w.o. Context" switch;
+//! - [`pipeline`]: raw text → JSON → JSON Schema → typed AST → checker, one repair round,
+//!   lane-keeping fallback, [`pipeline::InterpretationRecord`]s, the
+//!   [`pipeline::Interpreter`] trait (LLM, rules, oracle) and
+//!   [`pipeline::interpret_file`] for `point-bench interpret`;
+//! - [`rules`]: the keyword/pattern intent classifier baseline (not an LLM);
+//! - [`oracle`]: the POINT intents, the label rule and labelled schedules (the upper bound);
+//! - [`paradigms`]: Mode II (DiLu-style behaviour selection), Mode I (planner configuration)
+//!   and Diffusion-ES-style reward terms, through the same validation and recording.
 //!
 //! All backends implement one dyn-compatible trait, [`LlmBackend`]:
 //! - [`OpenAiBackend`] talks to any OpenAI-compatible `/v1/chat/completions` endpoint
@@ -60,6 +71,9 @@ pub mod local;
 pub mod message;
 pub mod openai;
 pub mod oracle;
+pub mod paradigms;
+pub mod pipeline;
+pub mod prompt;
 pub mod retry;
 pub mod rules;
 pub mod scene_text;

@@ -15,25 +15,18 @@
 //! | `overtake` | `change_left`, `accelerate`, `change_right` | ℓ | ℓ < n − 1 |
 //!
 //! The oracle returns the labelled behaviour sequence compiled into a schedule by the DSL
-//! compiler: the upper bound of interpretation.
+//! compiler ([`label_schedule`]): the upper bound of interpretation. The compiled default
+//! schedule is then given the label's parameters: `stop` and `pull_over` end in a
+//! decelerate-to-0 step (at the named point of interest when the context knows it), and a
+//! labelled target speed sets the target of `accelerate`, `decelerate` and `keep_lane`
+//! steps (capped at the speed limit).
 
+use point_schedule_dsl::ast::{CmpOp, PlannerCall, Predicate, Quantity, Status, Step, Unit};
+use point_schedule_dsl::compiler::{DECEL, DEFAULT_HORIZON, DEFAULT_SPEED_LIMIT};
+use point_schedule_dsl::{Context, Schedule, compile};
 use serde::{Deserialize, Serialize};
 
-/// TEMPORARY until point-schedule-dsl lands: the five planner behaviours.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Behavior {
-    /// Keep lane.
-    KeepLane,
-    /// Change left.
-    ChangeLeft,
-    /// Change right.
-    ChangeRight,
-    /// Accelerate.
-    Accelerate,
-    /// Decelerate.
-    Decelerate,
-}
+pub use point_schedule_dsl::Behaviour;
 
 /// One primitive intent of the POINT labels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -133,11 +126,178 @@ pub enum LabelError {
     /// No intents at all.
     #[error("the intent list is empty")]
     Empty,
+    /// The context does not say how many lanes there are or which one the ego is in.
+    #[error("the context has no lane count or ego lane, so the label cannot be expanded")]
+    UnknownRoad,
+}
+
+/// An instruction's label: intents in execution order and their parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Label {
+    /// The primitive intents, in execution order.
+    pub intents: Vec<Intent>,
+    /// The stated target speed (m/s), if any.
+    #[serde(default)]
+    pub target_speed_mps: Option<f64>,
+    /// The named point of interest of a `pull_over` or `stop`, if any.
+    #[serde(default)]
+    pub poi: Option<String>,
+}
+
+impl Label {
+    /// A label without parameters.
+    pub fn new(intents: Vec<Intent>) -> Self {
+        Self {
+            intents,
+            target_speed_mps: None,
+            poi: None,
+        }
+    }
+}
+
+/// The label's behaviour sequence in `ctx` and its schedule: compiled with
+/// [`point_schedule_dsl::compile`], then parameterized (see the module docs).
+pub fn label_schedule(
+    label: &Label,
+    ctx: &Context,
+) -> Result<(Vec<Behaviour>, Schedule), LabelError> {
+    let road = RoadContext::of(ctx).ok_or(LabelError::UnknownRoad)?;
+    let roles = expand_with_roles(&label.intents, road)?;
+    let behaviours: Vec<Behaviour> = roles.iter().map(|(b, _)| *b).collect();
+    let mut schedule = compile(&behaviours, ctx);
+    let limit = ctx
+        .speed_limit
+        .unwrap_or(DEFAULT_SPEED_LIMIT)
+        .clamp(1.0, 70.0);
+    let horizon = ctx.horizon.unwrap_or(DEFAULT_HORIZON).max(0.2);
+    let poi = label
+        .poi
+        .as_deref()
+        .filter(|name| ctx.poi(name).is_some())
+        .map(str::to_owned);
+    for (i, (step, (_, role))) in schedule.steps.iter_mut().zip(&roles).enumerate() {
+        let known_speed = if i == 0 { ctx.ego_speed } else { None };
+        match role {
+            Role::Stop => make_stop(step, poi.clone(), known_speed, limit, horizon),
+            Role::Speed => {
+                if let Some(target) = label.target_speed_mps {
+                    set_target(step, target.clamp(0.0, limit), known_speed, limit, horizon);
+                }
+            }
+            Role::Plain => {}
+        }
+    }
+    Ok((behaviours, schedule))
+}
+
+fn speed_cmp(cmp: CmpOp, value: f64) -> Predicate {
+    Predicate::compare(Quantity::Speed, cmp, Quantity::value(value, Unit::MPerS))
+}
+
+fn planner_done() -> Predicate {
+    Predicate::PlannerIs {
+        status: Status::Done,
+    }
+}
+
+/// Turns a compiled decelerate step into a stop, at `poi` if given.
+fn make_stop(
+    step: &mut Step,
+    poi: Option<String>,
+    known_speed: Option<f64>,
+    limit: f64,
+    horizon: f64,
+) {
+    const STOPPED: f64 = 0.3;
+    let reference = known_speed.unwrap_or(limit).min(limit);
+    let after = if poi.is_some() {
+        horizon
+    } else {
+        (reference / DECEL + 5.0).min(horizon)
+    };
+    step.plan = PlannerCall::Decelerate {
+        target_speed: 0.0,
+        decel: DECEL,
+        stop_at: poi,
+    };
+    step.done = match known_speed {
+        Some(v) if v <= STOPPED => planner_done(),
+        _ => Predicate::any(vec![planner_done(), speed_cmp(CmpOp::Le, STOPPED)]),
+    };
+    step.debounce = Some((0.5 * after).min(1.0));
+    step.timeout.after = after;
+}
+
+/// Gives a compiled accelerate, decelerate or keep-lane step the target speed `target`.
+fn set_target(step: &mut Step, target: f64, known_speed: Option<f64>, limit: f64, horizon: f64) {
+    const TOLERANCE: f64 = 0.5;
+    match &mut step.plan {
+        PlannerCall::KeepLane { target_speed, .. } => *target_speed = Some(target),
+        PlannerCall::Accelerate {
+            target_speed,
+            accel,
+        } => {
+            *target_speed = target;
+            let reached = (target - TOLERANCE).max(0.0);
+            step.done = match known_speed {
+                Some(v) if v >= reached => planner_done(),
+                _ => Predicate::any(vec![planner_done(), speed_cmp(CmpOp::Ge, reached)]),
+            };
+            let dv = target - known_speed.unwrap_or(0.0);
+            step.timeout.after = (dv.max(0.0) / *accel + 3.0).max(3.0).min(horizon);
+        }
+        PlannerCall::Decelerate {
+            target_speed,
+            decel,
+            ..
+        } => {
+            *target_speed = target;
+            let reached = target + TOLERANCE;
+            step.done = match known_speed {
+                Some(v) if v <= reached => planner_done(),
+                _ => Predicate::any(vec![planner_done(), speed_cmp(CmpOp::Le, reached)]),
+            };
+            let dv = known_speed.unwrap_or(limit) - target;
+            step.timeout.after = (dv.max(0.0) / *decel + 3.0).max(3.0).min(horizon);
+        }
+        PlannerCall::ChangeLeft { .. } | PlannerCall::ChangeRight { .. } => {}
+    }
+}
+
+impl RoadContext {
+    /// The lane facts of a DSL context, when it has both.
+    pub fn of(ctx: &Context) -> Option<RoadContext> {
+        Some(RoadContext {
+            lane_count: ctx.lane_count?,
+            ego_lane: ctx.ego_lane?,
+        })
+    }
 }
 
 /// The label rule of `data/point/README.md`: expands `intents` in `ctx` into behaviours,
 /// or says which step is not allowed.
-pub fn expand_intents(intents: &[Intent], ctx: RoadContext) -> Result<Vec<Behavior>, LabelError> {
+pub fn expand_intents(intents: &[Intent], ctx: RoadContext) -> Result<Vec<Behaviour>, LabelError> {
+    Ok(expand_with_roles(intents, ctx)?
+        .into_iter()
+        .map(|(b, _)| b)
+        .collect())
+}
+
+/// Why a behaviour is in an expansion, for giving compiled steps their parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    /// From `accelerate`, `decelerate` or `keep_lane`: takes the label's target speed.
+    Speed,
+    /// The final decelerate of `stop` or `pull_over`: to a stop.
+    Stop,
+    /// Anything else (lane changes, the acceleration of an overtake).
+    Plain,
+}
+
+fn expand_with_roles(
+    intents: &[Intent],
+    ctx: RoadContext,
+) -> Result<Vec<(Behaviour, Role)>, LabelError> {
     if ctx.ego_lane >= ctx.lane_count {
         return Err(LabelError::BadContext {
             lane_count: ctx.lane_count,
@@ -165,22 +325,26 @@ pub fn expand_intents(intents: &[Intent], ctx: RoadContext) -> Result<Vec<Behavi
                 if lane + 1 >= n {
                     return Err(not_allowed());
                 }
-                out.push(Behavior::ChangeLeft);
+                out.push((Behaviour::ChangeLeft, Role::Plain));
                 lane += 1;
             }
             Intent::ChangeRight => {
                 if lane == 0 {
                     return Err(not_allowed());
                 }
-                out.push(Behavior::ChangeRight);
+                out.push((Behaviour::ChangeRight, Role::Plain));
                 lane -= 1;
             }
-            Intent::Accelerate => out.push(Behavior::Accelerate),
-            Intent::Decelerate | Intent::Stop => out.push(Behavior::Decelerate),
-            Intent::KeepLane => out.push(Behavior::KeepLane),
+            Intent::Accelerate => out.push((Behaviour::Accelerate, Role::Speed)),
+            Intent::Decelerate => out.push((Behaviour::Decelerate, Role::Speed)),
+            Intent::Stop => out.push((Behaviour::Decelerate, Role::Stop)),
+            Intent::KeepLane => out.push((Behaviour::KeepLane, Role::Speed)),
             Intent::PullOver => {
-                out.extend(std::iter::repeat_n(Behavior::ChangeRight, lane));
-                out.push(Behavior::Decelerate);
+                out.extend(std::iter::repeat_n(
+                    (Behaviour::ChangeRight, Role::Plain),
+                    lane,
+                ));
+                out.push((Behaviour::Decelerate, Role::Stop));
                 lane = 0;
             }
             Intent::Overtake => {
@@ -188,9 +352,9 @@ pub fn expand_intents(intents: &[Intent], ctx: RoadContext) -> Result<Vec<Behavi
                     return Err(not_allowed());
                 }
                 out.extend([
-                    Behavior::ChangeLeft,
-                    Behavior::Accelerate,
-                    Behavior::ChangeRight,
+                    (Behaviour::ChangeLeft, Role::Plain),
+                    (Behaviour::Accelerate, Role::Plain),
+                    (Behaviour::ChangeRight, Role::Plain),
                 ]);
             }
         }
@@ -201,7 +365,7 @@ pub fn expand_intents(intents: &[Intent], ctx: RoadContext) -> Result<Vec<Behavi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use Behavior::*;
+    use Behaviour::*;
 
     fn ctx(lane_count: usize, ego_lane: usize) -> RoadContext {
         RoadContext {

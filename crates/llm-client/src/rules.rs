@@ -29,7 +29,7 @@ use std::sync::LazyLock;
 use regex::Regex;
 use serde::{Deserialize, Serialize};
 
-use crate::oracle::{Behavior, Intent, RoadContext, expand_intents};
+use crate::oracle::{Behaviour, Intent, RoadContext, expand_intents};
 use point_sim::AgentKind;
 use point_sim::scene_graph::SceneGraph;
 
@@ -38,7 +38,10 @@ pub const POIS: [(&str, &str); 8] = [
     ("pharmacy", r"pharmacy|chemist|drugstore"),
     ("bus stop", r"bus[ -]stop|next stop|\bthat stop"),
     ("gas station", r"gas station|petrol station|filling station"),
-    ("coffee shop", r"coffee shop|coffee place|\bcaf[eé]\b|coffee"),
+    (
+        "coffee shop",
+        r"coffee shop|coffee place|\bcaf[eé]\b|coffee",
+    ),
     ("hospital", r"hospital|\ber\b|emergency room"),
     ("school", r"school"),
     ("hotel", r"hotel"),
@@ -81,35 +84,145 @@ const RULES: &[Rule] = {
     use Intent::*;
     &[
         // Negated manoeuvres: stay in lane.
-        rule(KeepLane, 5, Command, r"\b(?:don'?t|do not|never|no need to|not)\b(?: \w+){0,3} (?:pass|overtake|overtaking|change|changing|move|moving|switch|weave|weaving|zigzag|try)"),
-        rule(KeepLane, 5, Command, r"\bno (?:more )?(?:lane|overtaking|passing|zigzag|weaving|moves|lane[- ]hopping|lane changes)"),
-        rule(KeepLane, 4, Command, r"\b(?:stay|stick|keep|hold|remain)(?: \w+){0,2} (?:lane|line|here|put|there|where)"),
-        rule(KeepLane, 3, Command, r"\b(?:stay|stick to|hold (?:your|the|this|that) (?:lane|line)|settle|chill|cruise(?: a while)?$|fine here|good here|lane is (?:good|fine))"),
+        rule(
+            KeepLane,
+            5,
+            Command,
+            r"\b(?:don'?t|do not|never|no need to|not)\b(?: \w+){0,3} (?:pass|overtake|overtaking|change|changing|move|moving|switch|weave|weaving|zigzag|try)",
+        ),
+        rule(
+            KeepLane,
+            5,
+            Command,
+            r"\bno (?:more )?(?:lane|overtaking|passing|zigzag|weaving|moves|lane[- ]hopping|lane changes)",
+        ),
+        rule(
+            KeepLane,
+            4,
+            Command,
+            r"\b(?:stay|stick|keep|hold|remain)(?: \w+){0,2} (?:lane|line|here|put|there|where)",
+        ),
+        rule(
+            KeepLane,
+            3,
+            Command,
+            r"\b(?:stay|stick to|hold (?:your|the|this|that) (?:lane|line)|settle|chill|cruise(?: a while)?$|fine here|good here|lane is (?:good|fine))",
+        ),
         // Pull over: leave the car somewhere.
-        rule(PullOver, 5, Command, r"\b(?:let|drop|put|ditch) (?:me|us)\b(?: \w+){0,2} (?:out|off|down|there|here|at|by|near|on)|\b(?:drop|ditch) (?:me|us)\b|\bpull (?:over|in|up)\b|\bhop (?:out|off)\b|\b(?:i'?ll|i|let me) get (?:out|off)\b|\bgetting (?:out|off)\b|\bout of the car\b|\bleave me\b|\bpark\b|\bfind (?:a|us a) (?:spot|place)|\bthis is me\b|\bmy stop\b|\banywhere (?:here|along here|on the side)\b"),
-        rule(PullOver, 5, Command, r"\b(?:roadside|side of the road|(?:to|on|at) the (?:side|edge)|shoulder|kerb|curb|curbside|verge|sidewalk|off the road|somewhere to (?:stop|pull))\b"),
+        rule(
+            PullOver,
+            5,
+            Command,
+            r"\b(?:let|drop|put|ditch) (?:me|us)\b(?: \w+){0,2} (?:out|off|down|there|here|at|by|near|on)|\b(?:drop|ditch) (?:me|us)\b|\bpull (?:over|in|up)\b|\bhop (?:out|off)\b|\b(?:i'?ll|i|let me) get (?:out|off)\b|\bgetting (?:out|off)\b|\bout of the car\b|\bleave me\b|\bpark\b|\bfind (?:a|us a) (?:spot|place)|\bthis is me\b|\bmy stop\b|\banywhere (?:here|along here|on the side)\b",
+        ),
+        rule(
+            PullOver,
+            5,
+            Command,
+            r"\b(?:roadside|side of the road|(?:to|on|at) the (?:side|edge)|shoulder|kerb|curb|curbside|verge|sidewalk|off the road|somewhere to (?:stop|pull))\b",
+        ),
         // Stop in lane.
-        rule(Stop, 4, Command, r"\b(?:stop|halt|freeze|brake|brakes)\b|\bcome to a (?:full )?stop\b"),
-        rule(Stop, 6, Command, r"\bdon'?t move (?:another|an) inch\b|\bhold it\b"),
-        rule(Stop, 3, Situation, r"\b(?:dog|deer|cat|ducks?|animal|kids?|child(?:ren)?|pedestrians?|people crossing|crossing|fell|crash|accident)\b|\bred light\b|\bgone red\b|\bstanding still\b|\bwhoa\b|\blook out\b|\bwatch out\b"),
+        rule(
+            Stop,
+            4,
+            Command,
+            r"\b(?:stop|halt|freeze|brake|brakes)\b|\bcome to a (?:full )?stop\b",
+        ),
+        rule(
+            Stop,
+            6,
+            Command,
+            r"\bdon'?t move (?:another|an) inch\b|\bhold it\b",
+        ),
+        rule(
+            Stop,
+            3,
+            Situation,
+            r"\b(?:dog|deer|cat|ducks?|animal|kids?|child(?:ren)?|pedestrians?|people crossing|crossing|fell|crash|accident)\b|\bred light\b|\bgone red\b|\bstanding still\b|\bwhoa\b|\blook out\b|\bwatch out\b",
+        ),
         // Overtake: pass the slow leader.
-        rule(Overtake, 5, Command, r"\b(?:overtake|leapfrog|pass (?:him|her|it|them|this|that|the)|(?:get|go) (?:us )?(?:around|round|past|by|ahead of|in front of|out from behind)|(?:blow|nip|nipping|zip) past|once (?:we're|we are) past|around the)\b"),
-        rule(Overtake, 4, Situation, r"\b(?:car|truck|bus|van|lorry|tractor|guy|he|dude|driver|tanker)\b(?: \w+){0,4} (?:slow|slowly|crawling|in no hurry|even moving|stopping)\b|\b(?:ahead|in front|before us)\b(?: \w+){0,4} (?:slow|slowly)\b"),
-        rule(Overtake, 3, Situation, r"\b(?:stuck behind|crawling|back of (?:this|that)|slowpoke|sunday drivers?|behind (?:this|that|a|the) (?:\w+ )?(?:truck|car|bus|van|lorry|tractor)|tractor)\b"),
+        rule(
+            Overtake,
+            5,
+            Command,
+            r"\b(?:overtake|leapfrog|pass (?:him|her|it|them|this|that|the)|(?:get|go) (?:us )?(?:around|round|past|by|ahead of|in front of|out from behind)|(?:blow|nip|nipping|zip) past|once (?:we're|we are) past|around the)\b",
+        ),
+        rule(
+            Overtake,
+            4,
+            Situation,
+            r"\b(?:car|truck|bus|van|lorry|tractor|guy|he|dude|driver|tanker)\b(?: \w+){0,4} (?:slow|slowly|crawling|in no hurry|even moving|stopping)\b|\b(?:ahead|in front|before us)\b(?: \w+){0,4} (?:slow|slowly)\b",
+        ),
+        rule(
+            Overtake,
+            3,
+            Situation,
+            r"\b(?:stuck behind|crawling|back of (?:this|that)|slowpoke|sunday drivers?|behind (?:this|that|a|the) (?:\w+ )?(?:truck|car|bus|van|lorry|tractor)|tractor)\b",
+        ),
         // Left change.
-        rule(ChangeLeft, 5, Command, r"\b(?:move|go|get|hop|slide|slip|scoot|drift|pull|switch|merge|head|change|shift|dodge|nudge)\b(?: \w+){0,4} (?:left|leftwards)\b|\b(?:to|into|in) the (?:left|fast|passing|outside) lane\b|\b(?:a|one) lane (?:\w+ )?(?:to the )?left\b|\bleft lane\b(?: \w+){0,3} (?:please|now|then)|^left (?:lane|side)\b|\bleftwards\b|\btwo lanes left\b|\ball the way (?:over )?to the left\b"),
-        rule(ChangeLeft, 3, Situation, r"\b(?:lane|one|room|space|traffic) (?:to|on) (?:the|our) left\b|\bthe left one\b|\bfast lane\b|\bturn(?:ing)? left\b|\bleft (?:exit|fork|split)\b|\bfar left\b|\bslow side\b|\bon the left\b(?: \w+){0,4} (?:free|empty|moving|smoother|better|faster)\b"),
-        rule(ChangeLeft, 3, TruckBeside, r"\b(?:truck|lorry|tanker|bus|semi|trailer|rig|van|mixer|flatbed)\b(?: \w+){0,4} (?:beside|next to|alongside|on our right|on the right|on my right)|\b(?:beside|next to|alongside) (?:us|the)\b(?: \w+){0,2} (?:truck|lorry|tanker|semi|flatbed)|\b(?:on|to) (?:our|my) right\b(?: \w+){0,3} (?:drifting|close|signalling|swerving)"),
+        rule(
+            ChangeLeft,
+            5,
+            Command,
+            r"\b(?:move|go|get|hop|slide|slip|scoot|drift|pull|switch|merge|head|change|shift|dodge|nudge)\b(?: \w+){0,4} (?:left|leftwards)\b|\b(?:to|into|in) the (?:left|fast|passing|outside) lane\b|\b(?:a|one) lane (?:\w+ )?(?:to the )?left\b|\bleft lane\b(?: \w+){0,3} (?:please|now|then)|^left (?:lane|side)\b|\bleftwards\b|\btwo lanes left\b|\ball the way (?:over )?to the left\b",
+        ),
+        rule(
+            ChangeLeft,
+            3,
+            Situation,
+            r"\b(?:lane|one|room|space|traffic) (?:to|on) (?:the|our) left\b|\bthe left one\b|\bfast lane\b|\bturn(?:ing)? left\b|\bleft (?:exit|fork|split)\b|\bfar left\b|\bslow side\b|\bon the left\b(?: \w+){0,4} (?:free|empty|moving|smoother|better|faster)\b",
+        ),
+        rule(
+            ChangeLeft,
+            3,
+            TruckBeside,
+            r"\b(?:truck|lorry|tanker|bus|semi|trailer|rig|van|mixer|flatbed)\b(?: \w+){0,4} (?:beside|next to|alongside|on our right|on the right|on my right)|\b(?:beside|next to|alongside) (?:us|the)\b(?: \w+){0,2} (?:truck|lorry|tanker|semi|flatbed)|\b(?:on|to) (?:our|my) right\b(?: \w+){0,3} (?:drifting|close|signalling|swerving)",
+        ),
         // Right change.
-        rule(ChangeRight, 5, Command, r"\b(?:move|go|get|hop|slide|slip|scoot|drift|pull|switch|merge|head|tuck|come|drop back|keep|work your way|drop|shift|nudge|drifting)\b(?: \w+){0,4} (?:right|right-hand)\b|\b(?:to|into|in) the (?:right|slow|right-hand|inside) lane\b|\b(?:a|one) lane (?:\w+ )?(?:to the )?right\b|^right (?:lane|side)\b|^one right\b|\bright lane\b(?: \w+){0,3} (?:please|now|then)|\btwo (?:lanes )?right\b|\blet (?:him|her|them|it|the \w+) (?:by|through|pass|past|go)\b|\bmake way\b|\bmove over\b|\bmake (?:him|her|them) (?:a )?(?:space|room)\b|\bgive (?:him|her|them|it) (?:the|a|some) (?:way|lane|room)\b|\bget out of (?:his|her|their|the) way\b|\bout of the (?:fast|passing|overtaking) lane\b"),
-        rule(ChangeRight, 3, Situation, r"\b(?:tailgat\w*|on our (?:bumper|tail)|glued to our|flashing|flash|honking|right behind|in (?:more of )?a hurry|holding up|ambulance|siren|police|exit|off-ramp|slow lane|calm lane|keep right|lane to our right|turn right|want(?:s)? past)\b|\b(?:guy|car|van|truck|someone|somebody|driver|bmw|tesla|motorbike)\b(?: \w+){0,2} (?:behind|back there)\b"),
-        rule(ChangeRight, 3, TruckBeside, r"\b(?:truck|lorry|tanker|bus|semi|trailer)\b(?: \w+){0,4} (?:on our left|on the left|to our left)\b"),
+        rule(
+            ChangeRight,
+            5,
+            Command,
+            r"\b(?:move|go|get|hop|slide|slip|scoot|drift|pull|switch|merge|head|tuck|come|drop back|keep|work your way|drop|shift|nudge|drifting)\b(?: \w+){0,4} (?:right|right-hand)\b|\b(?:to|into|in) the (?:right|slow|right-hand|inside) lane\b|\b(?:a|one) lane (?:\w+ )?(?:to the )?right\b|^right (?:lane|side)\b|^one right\b|\bright lane\b(?: \w+){0,3} (?:please|now|then)|\btwo (?:lanes )?right\b|\blet (?:him|her|them|it|the \w+) (?:by|through|pass|past|go)\b|\bmake way\b|\bmove over\b|\bmake (?:him|her|them) (?:a )?(?:space|room)\b|\bgive (?:him|her|them|it) (?:the|a|some) (?:way|lane|room)\b|\bget out of (?:his|her|their|the) way\b|\bout of the (?:fast|passing|overtaking) lane\b",
+        ),
+        rule(
+            ChangeRight,
+            3,
+            Situation,
+            r"\b(?:tailgat\w*|on our (?:bumper|tail)|glued to our|flashing|flash|honking|right behind|in (?:more of )?a hurry|holding up|ambulance|siren|police|exit|off-ramp|slow lane|calm lane|keep right|lane to our right|turn right|want(?:s)? past)\b|\b(?:guy|car|van|truck|someone|somebody|driver|bmw|tesla|motorbike)\b(?: \w+){0,2} (?:behind|back there)\b",
+        ),
+        rule(
+            ChangeRight,
+            3,
+            TruckBeside,
+            r"\b(?:truck|lorry|tanker|bus|semi|trailer)\b(?: \w+){0,4} (?:on our left|on the left|to our left)\b",
+        ),
         // Accelerate.
-        rule(Accelerate, 5, Command, r"\b(?:speed (?:it )?up|faster|step on it|floor it|foot down|pick(?:ing)? up the pace|pick it up|more gas|give it (?:some )?(?:more )?gas|open (?:her|it) up|hurry up|please hurry|get (?:us )?up to|get us to \d+|bring it up|up to (?:\d+|the limit)|go quicker|more (?:fast|quick)|get moving|build up (?:some )?speed|get some speed)\b"),
-        rule(Accelerate, 3, Situation, r"\b(?:late|hurry|miss (?:the|our|my)|meeting|flight|train|passing us|parked|snail|limit's|limit is|we go only|we are slow|so slow|too slow|dawdl\w*|behind schedule|road is (?:empty|clear|free)|totally clear)\b"),
+        rule(
+            Accelerate,
+            5,
+            Command,
+            r"\b(?:speed (?:it )?up|faster|step on it|floor it|foot down|pick(?:ing)? up the pace|pick it up|more gas|give it (?:some )?(?:more )?gas|open (?:her|it) up|hurry up|please hurry|get (?:us )?up to|get us to \d+|bring it up|up to (?:\d+|the limit)|go quicker|more (?:fast|quick)|get moving|build up (?:some )?speed|get some speed)\b",
+        ),
+        rule(
+            Accelerate,
+            3,
+            Situation,
+            r"\b(?:late|hurry|miss (?:the|our|my)|meeting|flight|train|passing us|parked|snail|limit's|limit is|we go only|we are slow|so slow|too slow|dawdl\w*|behind schedule|road is (?:empty|clear|free)|totally clear)\b",
+        ),
         // Decelerate.
-        rule(Decelerate, 5, Command, r"\b(?:slow (?:down|it|us)|slower|go slow|take it (?:slow|easy|down)|ease (?:off|up)|easy on|back (?:it|off)|calm down|not so fast|less fast|more slow|more slowly|brake a little|drop (?:your|the|our) speed|keep it (?:to|around|under|below)|gently|gentle|careful|more soft|softer|softly)\b"),
-        rule(Decelerate, 3, Situation, r"\b(?:too fast|so fast|really fast|very fast|easy|sick|nauseous|stomach|dizzy|icy|ice|wet|fog|foggy|speed camera|school zone|limit dropped|too close|no (?:need to )?rush|terrified|scared|jolt)\b"),
+        rule(
+            Decelerate,
+            5,
+            Command,
+            r"\b(?:slow (?:down|it|us)|slower|go slow|take it (?:slow|easy|down)|ease (?:off|up)|easy on|back (?:it|off)|calm down|not so fast|less fast|more slow|more slowly|brake a little|drop (?:your|the|our) speed|keep it (?:to|around|under|below)|gently|gentle|careful|more soft|softer|softly)\b",
+        ),
+        rule(
+            Decelerate,
+            3,
+            Situation,
+            r"\b(?:too fast|so fast|really fast|very fast|easy|sick|nauseous|stomach|dizzy|icy|ice|wet|fog|foggy|speed camera|school zone|limit dropped|too close|no (?:need to )?rush|terrified|scared|jolt)\b",
+        ),
     ]
 };
 
@@ -286,10 +399,10 @@ pub fn classify(text: &str) -> Classification {
         }
     }
     // "two lanes left": a single change intent becomes two.
-    if let [one @ (Intent::ChangeLeft | Intent::ChangeRight)] = intents.as_slice() {
-        if c.two_lanes.is_match(&text) {
-            intents = vec![*one, *one];
-        }
+    if let [one @ (Intent::ChangeLeft | Intent::ChangeRight)] = intents.as_slice()
+        && c.two_lanes.is_match(&text)
+    {
+        intents = vec![*one, *one];
     }
     // Stop and pull-over end a sequence.
     if let Some(end) = intents.iter().position(|i| i.is_terminal()) {
@@ -321,7 +434,7 @@ pub struct RulesOutcome {
     /// Intents after applying the scene context (infeasible steps dropped, sides chosen).
     pub intents: Vec<Intent>,
     /// The behaviours, by the label rule, of those intents.
-    pub behaviors: Vec<Behavior>,
+    pub behaviours: Vec<Behaviour>,
     /// Intents dropped because the road does not allow them, with the reason.
     pub dropped: Vec<String>,
 }
@@ -409,11 +522,11 @@ pub fn interpret_in_context(
         ego_lane: ctx.ego_lane.min(ctx.lane_count.saturating_sub(1)),
         lane_count: ctx.lane_count.max(1),
     };
-    let behaviors = expand_intents(&kept, ctx).unwrap_or_else(|_| vec![Behavior::KeepLane]);
+    let behaviours = expand_intents(&kept, ctx).unwrap_or_else(|_| vec![Behaviour::KeepLane]);
     RulesOutcome {
         classification,
         intents: kept,
-        behaviors,
+        behaviours,
         dropped,
     }
 }
@@ -427,10 +540,7 @@ mod tests {
     fn explicit_commands() {
         assert_eq!(classify("Slow down, please.").intents, vec![Decelerate]);
         assert_eq!(classify("Speed up!").intents, vec![Accelerate]);
-        assert_eq!(
-            classify("Move to the left lane.").intents,
-            vec![ChangeLeft]
-        );
+        assert_eq!(classify("Move to the left lane.").intents, vec![ChangeLeft]);
         assert_eq!(
             classify("Please change into the right lane").intents,
             vec![ChangeRight]
@@ -465,10 +575,7 @@ mod tests {
         // "stop at <place>" is labelled pull_over.
         assert_eq!(classify("Stop at the hotel").intents, vec![PullOver]);
         // 50 km/h = 13.888... m/s, 65 mph = 29.0576 m/s.
-        assert_eq!(
-            classify("Keep it to 50 km/h").target_speed_mps,
-            Some(13.89)
-        );
+        assert_eq!(classify("Keep it to 50 km/h").target_speed_mps, Some(13.89));
         assert_eq!(classify("Go 65 mph").target_speed_mps, Some(29.06));
         assert_eq!(classify("Slow down").target_speed_mps, None);
     }
@@ -481,7 +588,7 @@ mod tests {
         };
         let out = interpret_in_context("Move to the right lane", rightmost, None);
         assert_eq!(out.intents, vec![KeepLane]);
-        assert_eq!(out.behaviors, vec![Behavior::KeepLane]);
+        assert_eq!(out.behaviours, vec![Behaviour::KeepLane]);
         assert_eq!(out.dropped, vec!["change_right from lane 0 of 3"]);
         let leftmost = RoadContext {
             lane_count: 2,
@@ -490,8 +597,8 @@ mod tests {
         let out = interpret_in_context("Overtake him, then drop me at the hotel", leftmost, None);
         assert_eq!(out.intents, vec![PullOver]);
         assert_eq!(
-            out.behaviors,
-            vec![Behavior::ChangeRight, Behavior::Decelerate]
+            out.behaviours,
+            vec![Behaviour::ChangeRight, Behaviour::Decelerate]
         );
     }
 }

@@ -71,6 +71,47 @@ pub fn describe_road(lane_count: usize, ego_lane: usize) -> String {
     )
 }
 
+/// The description of what a DSL context knows, for callers without a scene graph: the road
+/// line, the speeds that are known, and the names of known points of interest.
+pub fn describe_context(ctx: &point_schedule_dsl::Context) -> String {
+    let mut lines = Vec::new();
+    match (ctx.lane_count, ctx.ego_lane) {
+        (Some(n), Some(e)) => lines.push(describe_road(n, e)),
+        (Some(n), None) => lines.push(format!(
+            "Road: {n} lanes, counted from the right (lane 0 = rightmost); your lane is unknown."
+        )),
+        _ => lines.push("Road: unknown.".to_string()),
+    }
+    match (ctx.ego_speed, ctx.speed_limit) {
+        (Some(v), Some(limit)) => lines.push(format!(
+            "Speed: you drive at {}; the speed limit is {}.",
+            speed_with_kmh(v),
+            speed_with_kmh(limit)
+        )),
+        (Some(v), None) => lines.push(format!("Speed: you drive at {}.", speed_with_kmh(v))),
+        (None, Some(limit)) => lines.push(format!(
+            "Speed: the speed limit is {}.",
+            speed_with_kmh(limit)
+        )),
+        (None, None) => {}
+    }
+    if let Some(pois) = &ctx.pois {
+        let names: Vec<String> = pois
+            .iter()
+            .map(|p| match p.lane_index {
+                Some(lane) => format!("{} (beside lane {lane})", p.name),
+                None => p.name.clone(),
+            })
+            .collect();
+        if names.is_empty() {
+            lines.push("Points of interest: none.".into());
+        } else {
+            lines.push(format!("Points of interest: {}.", names.join("; ")));
+        }
+    }
+    lines.join("\n")
+}
+
 /// The full scene description of `scene`, one fact group per line (see the module docs).
 pub fn describe_scene(scene: &SceneGraph) -> String {
     let mut out = String::new();
@@ -192,6 +233,32 @@ mod tests {
             "Road: 1 lane, counted from the right (lane 0 = rightmost): you are in lane 0 (only lane)."
         );
         assert!(describe_road(2, 5).contains("your lane 5 is not on this road"));
+    }
+
+    #[test]
+    fn context_without_scene_graph() {
+        let ctx = point_schedule_dsl::Context {
+            lane_count: Some(2),
+            ego_lane: Some(0),
+            ..Default::default()
+        };
+        assert_eq!(
+            describe_context(&ctx),
+            "Road: 2 lanes, counted from the right (lane 0 = rightmost): you are in lane 0 (rightmost)."
+        );
+        let ctx = point_schedule_dsl::Context::road(3, 2, 25.0, 20.0)
+            .with_ego_speed(20.0)
+            .with_poi("hotel", 0, None);
+        assert_eq!(
+            describe_context(&ctx),
+            "Road: 3 lanes, counted from the right (lane 0 = rightmost): you are in lane 2 (leftmost).\n\
+             Speed: you drive at 20.0 m/s (72 km/h); the speed limit is 25.0 m/s (90 km/h).\n\
+             Points of interest: hotel (beside lane 0)."
+        );
+        assert_eq!(
+            describe_context(&point_schedule_dsl::Context::unknown()),
+            "Road: unknown."
+        );
     }
 
     #[test]

@@ -19,7 +19,10 @@ struct Line {
 }
 
 fn dataset() -> Vec<Line> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/point/instructions.jsonl");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/point/instructions.jsonl"
+    );
     let text = std::fs::read_to_string(path).expect("data/point/instructions.jsonl is committed");
     text.lines()
         .enumerate()
@@ -54,7 +57,7 @@ fn rules_baseline_is_well_above_chance_on_point_instructions() {
         let predicted = interpret_in_context(&line.text, ctx, None);
         let intents_ok = classify(&line.text).intents == line.intents;
         exact_intents += usize::from(intents_ok);
-        exact_behaviors += usize::from(predicted.behaviors == label);
+        exact_behaviors += usize::from(predicted.behaviours == label);
         let first = per_intent.entry(line.intents[0].name()).or_default();
         first.0 += 1;
         first.1 += usize::from(intents_ok);
@@ -85,7 +88,10 @@ fn rules_baseline_is_well_above_chance_on_point_instructions() {
     for (intent, (total, ok)) in &per_intent {
         eprintln!("  first intent {intent:>12}: {ok:>3} / {total:>3}");
     }
-    assert!((chance - 58.0 / 411.0).abs() < 1e-12, "overtake alone is the majority label");
+    assert!(
+        (chance - 58.0 / 411.0).abs() < 1e-12,
+        "overtake alone is the majority label"
+    );
     assert!(
         intent_acc > 3.0 * chance,
         "exact-intent accuracy {intent_acc:.3} is not well above chance {chance:.3}"

@@ -56,7 +56,12 @@ pub fn run(
         ..RunLog::default()
     };
     while !sim.is_done() {
-        let rec = tick_once(sim, &mut |input| planner.plan(input), safety.as_deref_mut(), tracker);
+        let rec = tick_once(
+            sim,
+            &mut |input| planner.plan(input),
+            safety.as_deref_mut(),
+            tracker,
+        );
         push(&mut log, rec);
     }
     log
@@ -131,7 +136,11 @@ pub struct ClosedLoop {
 impl ClosedLoop {
     /// A loop with an optional safety layer and a tracker; `planner_name`
     /// labels the log.
-    pub fn new(safety: Option<SafetyLayer>, tracker: LqrTracker, planner_name: impl Into<String>) -> Self {
+    pub fn new(
+        safety: Option<SafetyLayer>,
+        tracker: LqrTracker,
+        planner_name: impl Into<String>,
+    ) -> Self {
         Self {
             safety,
             tracker,
@@ -144,7 +153,11 @@ impl ClosedLoop {
 
     /// Runs one tick with `planner`. Returns the tick's record, or `None`
     /// when the scenario is already over (nothing is stepped then).
-    pub fn tick(&mut self, sim: &mut Simulation, planner: &mut dyn EgoPlanner) -> Option<&TickRecord> {
+    pub fn tick(
+        &mut self,
+        sim: &mut Simulation,
+        planner: &mut dyn EgoPlanner,
+    ) -> Option<&TickRecord> {
         self.tick_with(sim, |input| planner.plan(input))
     }
 
@@ -177,5 +190,93 @@ impl ClosedLoop {
     /// Consumes the loop, returning its log.
     pub fn into_log(self) -> RunLog {
         self.log
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baselines::IdmPlanner;
+    use crate::safety::SafetyConfig;
+    use point_controller::LqrConfig;
+    use point_sim::lane_graph::straight_road;
+    use point_sim::scenario::FORMAT_VERSION;
+    use point_sim::{EgoSpec, EgoState, Pose, Scenario, TrafficMode, VehicleParams};
+    use std::sync::Arc;
+
+    fn sim() -> Simulation {
+        let sc = Scenario {
+            version: FORMAT_VERSION,
+            name: "loop".into(),
+            map: straight_road(2, 3.5, 400.0, 15.0),
+            ego: EgoSpec {
+                initial: EgoState::at(Pose::new(10.0, 0.4, 0.0), 5.0),
+                vehicle: VehicleParams::PACIFICA,
+            },
+            agents: vec![],
+            expert: None,
+            route: vec![],
+            duration: 3.0,
+            pois: vec![],
+            metadata: Default::default(),
+        };
+        let map = Arc::new(sc.build_map().unwrap());
+        Simulation::new(Arc::new(sc), map, TrafficMode::AsRecorded)
+    }
+
+    #[test]
+    fn ticking_by_hand_equals_run() {
+        let tracker = LqrTracker::new(LqrConfig::nuplan());
+        let mut a = sim();
+        let mut layer = SafetyLayer::new(SafetyConfig::default());
+        let log_a = run(
+            &mut a,
+            &mut IdmPlanner::default(),
+            Some(&mut layer),
+            &tracker,
+        );
+        let mut b = sim();
+        let mut lp = ClosedLoop::new(
+            Some(SafetyLayer::new(SafetyConfig::default())),
+            tracker,
+            "idm",
+        );
+        let mut planner = IdmPlanner::default();
+        let mut n = 0;
+        while lp.tick(&mut b, &mut planner).is_some() {
+            n += 1;
+        }
+        assert_eq!(n, 30);
+        assert!(lp.tick(&mut b, &mut planner).is_none());
+        assert_eq!(a.history(), b.history());
+        assert_eq!(&log_a, lp.log());
+        // One record per tick, stamped with the step it planned at, and
+        // each command is the one the simulator applied.
+        for (k, t) in log_a.ticks.iter().enumerate() {
+            assert_eq!(t.step as usize, k);
+            assert_eq!(t.command, a.history().commands[k]);
+        }
+        // The ego speeds up towards the 15 m/s limit and eases onto the
+        // centerline from 0.4 m off.
+        let last = a.latest();
+        assert!(last.ego.v > 6.5 && last.ego.v <= 15.0, "{}", last.ego.v);
+        assert!(last.ego.pose.y.abs() < 0.3, "{}", last.ego.pose.y);
+    }
+
+    #[test]
+    fn tick_with_sees_the_scene_graph() {
+        let tracker = LqrTracker::new(LqrConfig::nuplan());
+        let mut s = sim();
+        let mut lp = ClosedLoop::new(None, tracker, "closure");
+        let mut planner = IdmPlanner::default();
+        let mut lanes = Vec::new();
+        lp.tick_with(&mut s, |input| {
+            lanes.push(input.scene.lane_index());
+            planner.plan(input)
+        })
+        .expect("not done");
+        assert_eq!(lanes, vec![Some(0)]);
+        assert_eq!(lp.log().ticks.len(), 1);
+        assert!(lp.safety().is_none());
     }
 }

@@ -55,6 +55,9 @@ pub struct LaneChange {
     original: Option<LaneId>,
     target: Option<LaneId>,
     reason: Option<String>,
+    /// Set on the tick an abort is decided, so that tick plans (and
+    /// reports) the abort even when the ego is still near its lane.
+    abort_started: bool,
 }
 
 impl LaneChange {
@@ -66,6 +69,7 @@ impl LaneChange {
             original: None,
             target: None,
             reason: None,
+            abort_started: false,
         }
     }
 
@@ -177,7 +181,8 @@ impl LaneChange {
                         continue;
                     };
                     let original_path = core.path(input, original);
-                    if self.centred(core, input, &original_path) {
+                    let fresh = std::mem::take(&mut self.abort_started);
+                    if !fresh && self.centred(core, input, &original_path) {
                         self.phase = ChangePhase::Waiting;
                         continue;
                     }
@@ -201,6 +206,7 @@ impl LaneChange {
     fn abort(&mut self, why: String) {
         self.phase = ChangePhase::Aborting;
         self.reason = Some(why);
+        self.abort_started = true;
     }
 
     /// Whether the box centre is within the done offset of `path`'s

@@ -75,8 +75,8 @@ impl Default for LateralConfig {
         Self {
             w_offset: 1.0,
             w_rate: 1.0,
-            w_accel: 2.0,
-            w_jerk: 2.0,
+            w_accel: 5.0,
+            w_jerk: 10.0,
             w_terminal_offset: 10.0,
             w_terminal_rate: 10.0,
             w_terminal_accel: 10.0,

@@ -59,7 +59,8 @@ pub struct LongitudinalConfig {
     /// Time headway τ_c of the target-lane gap rows (s).
     pub change_headway: f64,
     /// Time headway τ_s to a stop point (s): the stop rows read
-    /// sₖ + τ_s vₖ ≤ s_stop, so the speed vanishes at the point.
+    /// sₖ + τ_s vₖ ≤ s_stop, so the speed vanishes at the point, and the
+    /// stopping reference eases in with this time constant.
     pub stop_headway: f64,
     /// L1 penalty ρ on the gap slacks.
     pub slack_penalty: f64,
@@ -78,7 +79,7 @@ impl Default for LongitudinalConfig {
             headway: 1.5,
             headway_ramp: 3.0,
             change_headway: 0.6,
-            stop_headway: 0.5,
+            stop_headway: 1.2,
             slack_penalty: 1.0e4,
         }
     }
@@ -558,10 +559,9 @@ mod tests {
         let plan = qp.solve(&inp).unwrap();
         assert!(plan.slacks.stop < 1e-6);
         for k in 0..=N {
-            assert!(plan.s[k] + 0.5 * plan.v[k] <= 20.0 + 1e-3, "k {k}");
+            assert!(plan.s[k] + 1.2 * plan.v[k] <= 20.0 + 1e-3, "k {k}");
             assert!(plan.v[k] >= 0.0);
         }
-        eprintln!("v {:?}", plan.v);
         // Too close to stop: the slack measures the overshoot, braking is
         // as hard as allowed.
         inp.stop = Some(5.0);

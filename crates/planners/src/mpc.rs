@@ -29,8 +29,9 @@ pub enum Profile {
         /// Ramp rate (m/s², positive).
         rate: f64,
     },
-    /// Cruise as [`Profile::Ramp`] would, capped by the constant-deceleration
-    /// curve that stops the rear axle after `dist` metres.
+    /// Cruise as [`Profile::Ramp`] would, capped by the stopping curve of
+    /// [`speed_profile::approach_stop`] (deceleration `decel`, easing in with
+    /// the stop headway τ_s) that stops the rear axle after `dist` metres.
     Stop {
         /// Ramp rate towards the cruise target (m/s², positive).
         rate: f64,
@@ -106,10 +107,13 @@ pub struct Horizon {
 /// back into the plan (the plan starts where the ego already is, so the
 /// tracker sees no error and the plan drifts with it). Instead, while the
 /// ego stays close to the last plan, the new plan starts from the last
-/// plan's state at the current time — lateral offset, lateral rate and
-/// acceleration, speed and acceleration — and the tracker closes the loop;
-/// only the arc length comes from the measurement. When the ego is further
-/// off than these bounds the plan restarts from the measurement.
+/// plan's state at the current time — lateral offset, rate and
+/// acceleration, and longitudinal acceleration — and the tracker closes the
+/// loop. Arc length and speed come from the measurement: the tracker does
+/// not feed back the position along the path (as in nuPlan), so planning
+/// speed and stop distances from the true state keeps stops on the point.
+/// When the ego is further off than these bounds the plan restarts from the
+/// measurement altogether.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stitching {
     /// Largest lateral distance from the last plan (m).
@@ -205,6 +209,7 @@ impl Mpc {
         }
         FrenetState {
             s: measured.s,
+            s_dot: measured.s_dot,
             ..ps
         }
     }
@@ -245,21 +250,29 @@ impl Mpc {
         let v_ref = match req.profile {
             Profile::Track => vec![req.target; n],
             Profile::Ramp { rate } => cruise(rate),
-            Profile::Stop { rate, dist, decel } => {
-                speed_profile::approach_stop(&cruise(rate), dist, decel, dt)
-            }
+            Profile::Stop { rate, dist, decel } => speed_profile::approach_stop(
+                &cruise(rate),
+                dist,
+                decel,
+                self.longitudinal.config().stop_headway,
+                dt,
+            ),
         };
         let s_nom = speed_profile::nominal_positions(v0, &v_ref, dt);
+        // v̄ₖ = min(limit, curve speed, extra cap, max(target, v_ref,ₖ)): the
+        // target caps the speed, except that a reference ramping down from
+        // above it may be followed.
         let v_max: Vec<f64> = s_nom
             .iter()
-            .map(|&ds| {
+            .zip(&v_ref)
+            .map(|(&ds, &r)| {
                 let s = fs.s + ds;
                 let limit = path.stretch_at(s).speed_limit;
                 let curve = speed_profile::curve_speed(
                     path.line().curvature_at(s),
                     self.curve_accel,
                 );
-                req.target.min(limit).min(curve).min(req.extra_cap)
+                req.target.max(r).min(limit).min(curve).min(req.extra_cap)
             })
             .collect();
         let v_ref: Vec<f64> = v_ref.iter().zip(&v_max).map(|(r, m)| r.min(*m)).collect();

@@ -288,7 +288,8 @@ pub struct QpStats {
     /// Objective value `½xᵀPx + qᵀx` (without the constants dropped by
     /// [`QpBuilder::add_tracking`]).
     pub objective: f64,
-    /// Wall time of Clarabel's `solve()` as Clarabel measures it (s). Only
+    /// Wall time of the `solve()` call alone (s), measured around it (the
+    /// solver's own `solve_time` also counts its one-off setup). Only
     /// benchmarks read this; it never enters a plan.
     pub solve_time: f64,
 }
@@ -413,13 +414,15 @@ impl Qp {
         self.solver
             .update_b(&self.b)
             .map_err(|e| QpError::Update(e.to_string()))?;
+        let started = std::time::Instant::now();
         self.solver.solve();
+        let solve_time = started.elapsed().as_secs_f64();
         let sol = &self.solver.solution;
         self.last = QpStats {
             status: sol.status,
             iterations: sol.iterations,
             objective: sol.obj_val,
-            solve_time: sol.solve_time,
+            solve_time,
         };
         match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(&self.solver.solution.x),

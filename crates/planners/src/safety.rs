@@ -23,25 +23,23 @@
 //!
 //! Only collisions that would be the ego's fault count: at a track's first
 //! predicted contact the ego must be moving and the other box's centre must
-//! lie ahead of the ego's box centre. Vehicles behind are never braked for: a rear-end collision is
-//! not the ego's fault and braking makes it worse.
+//! lie ahead of the ego's box centre. Vehicles behind are never braked for:
+//! a rear-end collision is not the ego's fault and braking makes it worse.
 //!
 //! On danger the plan is replaced by an in-lane emergency stop: constant
 //! deceleration [`SafetyConfig::emergency_decel`] (8 m/s², the braking
 //! limit the simulator's IDM also uses) along the current lane's
 //! centerline. nuPlan's LQR tracks it with `a = 10/11 (v_ref(t+1 s) − v)`,
 //! so the executed deceleration is about 7.3 m/s² above 8 m/s and decays
-//! in proportion to the speed below it. The layer stays engaged until the planner's
-//! own plan has been judged safe for [`SafetyConfig::release_ticks`]
-//! consecutive ticks. Every tick on which it replaces a plan is recorded as
-//! an [`Intervention`] with its reason.
+//! in proportion to the speed below it. The layer stays engaged until the
+//! planner's own plan has been judged safe for
+//! [`SafetyConfig::release_ticks`] consecutive ticks. Every tick on which
+//! it replaces a plan is recorded as an [`Intervention`] with its reason.
 
 use crate::baselines::lane_path::{LanePath, LateralBlend, braking_profile, trajectory_along};
 use crate::command::PlannerStatus;
 use crate::input::{Plan, PlanningInput};
-use point_sim::{
-    DT, OrientedBox, Pose, TrackedAgent, Trajectory, TrajectoryPoint,
-};
+use point_sim::{DT, OrientedBox, Pose, TrackedAgent, Trajectory, TrajectoryPoint};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -304,7 +302,11 @@ impl SafetyLayer {
         let ego_len = veh.length + 2.0 * self.config.longitudinal_margin;
         // Only agents that could be reached within the horizon (agents
         // faster than 40 m/s are not expected).
-        let max_v = traj.points.iter().map(|p| p.v.abs()).fold(obs.ego.v.abs(), f64::max);
+        let max_v = traj
+            .points
+            .iter()
+            .map(|p| p.v.abs())
+            .fold(obs.ego.v.abs(), f64::max);
         let reach = (max_v + 40.0) * self.config.collision_horizon + veh.length;
         let ego_pos = obs.ego.pose.position();
         let near: Vec<(&TrackedAgent, f64)> = obs
@@ -331,7 +333,11 @@ impl SafetyLayer {
                 let p = traj.sample(obs.time + tau).expect("non-empty");
                 (p.pose, p.v)
             };
-            let ego_box = OrientedBox::new(ego_pose.advanced(veh.rear_axle_to_center), ego_len, veh.width);
+            let ego_box = OrientedBox::new(
+                ego_pose.advanced(veh.rear_axle_to_center),
+                ego_len,
+                veh.width,
+            );
             for (i, &(agent, acc)) in near.iter().enumerate() {
                 if dismissed[i] {
                     continue;

@@ -14,22 +14,45 @@ pub fn ramp(v0: f64, target: f64, rate: f64, steps: usize, dt: f64) -> Vec<f64> 
 }
 
 /// v_ref,ₖ for approaching a stop `dist` metres ahead: the cruise reference,
-/// capped by the constant-deceleration curve `v = √(2·b·(dist − s))`,
-/// integrated forward in time from s = 0 (and never more than the
-/// remaining distance per step).
-pub fn approach_stop(cruise: &[f64], dist: f64, decel: f64, dt: f64) -> Vec<f64> {
+/// capped by a stopping curve v(r) of the remaining distance r, integrated
+/// forward in time from s = 0 (never more than r per step).
+///
+/// The curve brakes at a constant `decel` b, then, below v_c = b·τ,
+/// eases in exponentially with time constant τ (`tau`), v = r/τ, so the
+/// deceleration fades out as the speed does — which a speed tracker with
+/// first-order behaviour can follow without overshooting the point:
+///
+/// ```text
+/// v(r) = r / τ                       for r ≤ b τ²
+/// v(r) = √(2 b (r − b τ²/2))         otherwise
+/// ```
+///
+/// Both branches meet at r = bτ² with v = bτ and deceleration b.
+pub fn approach_stop(cruise: &[f64], dist: f64, decel: f64, tau: f64, dt: f64) -> Vec<f64> {
     let mut s = 0.0;
     cruise
         .iter()
         .map(|&vc| {
-            let remaining = (dist - s).max(0.0);
-            let v = vc
-                .min((2.0 * decel * remaining).sqrt())
-                .min(remaining / dt);
+            let r = (dist - s).max(0.0);
+            let v = vc.min(stopping_speed(r, decel, tau)).min(r / dt);
             s += v * dt;
             v
         })
         .collect()
+}
+
+/// The stopping curve v(r) of [`approach_stop`].
+pub fn stopping_speed(r: f64, decel: f64, tau: f64) -> f64 {
+    let r = r.max(0.0);
+    if tau <= 0.0 {
+        return (2.0 * decel * r).sqrt();
+    }
+    let knee = decel * tau * tau;
+    if r <= knee {
+        r / tau
+    } else {
+        (2.0 * decel * (r - knee / 2.0)).sqrt()
+    }
 }
 
 /// The start state made consistent with the hard bounds: `v0 ≥ 0`,
@@ -120,14 +143,20 @@ mod tests {
     }
 
     #[test]
-    fn stop_approach_is_constant_deceleration() {
-        // From 10 m/s, 25 m ahead, b = 2: v = √(2·2·25) = 10 at the start.
-        let v = approach_stop(&[10.0; 60], 25.0, 2.0, 0.1);
-        assert!((v[0] - 10.0).abs() < 1e-9);
-        // Travelled distance never exceeds the stop distance.
+    fn stop_approach_brakes_then_eases_in() {
+        // b = 2, τ = 1: the knee is at r = 2 m, v = 2 m/s.
+        assert!((stopping_speed(2.0, 2.0, 1.0) - 2.0).abs() < 1e-12);
+        assert!((stopping_speed(1.0, 2.0, 1.0) - 1.0).abs() < 1e-12);
+        // Above the knee: √(2·2·(10 − 1)) = 6.
+        assert!((stopping_speed(10.0, 2.0, 1.0) - 6.0).abs() < 1e-12);
+        // Continuous at the knee.
+        assert!((stopping_speed(2.0 + 1e-9, 2.0, 1.0) - 2.0).abs() < 1e-6);
+        let v = approach_stop(&[10.0; 100], 30.0, 2.0, 1.0, 0.1);
+        // √(2·2·29) = 10.77 > 10: cruise first.
+        assert_eq!(v[0], 10.0);
         let travelled: f64 = v.iter().map(|v| v * 0.1).sum();
-        assert!(travelled <= 25.0 + 1e-9, "{travelled}");
-        assert!(v[59] < 1.0);
+        assert!(travelled <= 30.0 + 1e-9, "{travelled}");
+        assert!(v[99] < 0.1 && v.windows(2).all(|w| w[1] <= w[0] + 1e-12));
     }
 
     #[test]

@@ -8,6 +8,7 @@ use point_controller::{LqrConfig, LqrTracker};
 use point_planners::EgoPlanner;
 use point_planners::baselines::{IdmPlanner, IdmPlannerConfig, PdmClosed, PdmConfig};
 use point_planners::closed_loop::{self, RunLog};
+use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_sim::idm::IdmParams;
 use point_sim::lane_graph::straight_road;
 use point_sim::scenario::FORMAT_VERSION;
@@ -31,7 +32,11 @@ const CRAWL_V: f64 = 5.0;
 fn vehicle(id: u32, lane: usize, x: f64, v: f64, target: f64, truck: bool) -> AgentSpec {
     AgentSpec {
         id,
-        kind: if truck { AgentKind::Truck } else { AgentKind::Vehicle },
+        kind: if truck {
+            AgentKind::Truck
+        } else {
+            AgentKind::Vehicle
+        },
         length: if truck { 12.0 } else { 4.7 },
         width: if truck { 2.5 } else { 1.9 },
         policy: AgentPolicy::Idm,
@@ -84,8 +89,22 @@ fn scenario() -> Scenario {
         }
     }
     let front = EGO_X + VehicleParams::PACIFICA.rear_axle_to_center + 2.588;
-    agents.push(vehicle(SLOW_ID, EGO_LANE, front + 30.0 + 2.35, SLOW_V, SLOW_V, false));
-    agents.push(vehicle(SLOW_ID + 1, EGO_LANE, front + 150.0, CRAWL_V, CRAWL_V, false));
+    agents.push(vehicle(
+        SLOW_ID,
+        EGO_LANE,
+        front + 30.0 + 2.35,
+        SLOW_V,
+        SLOW_V,
+        false,
+    ));
+    agents.push(vehicle(
+        SLOW_ID + 1,
+        EGO_LANE,
+        front + 150.0,
+        CRAWL_V,
+        CRAWL_V,
+        false,
+    ));
     Scenario {
         version: FORMAT_VERSION,
         name: "dense_3_lanes".into(),
@@ -104,13 +123,20 @@ fn scenario() -> Scenario {
 }
 
 fn drive(planner: &mut dyn EgoPlanner) -> (History, RunLog, Arc<LaneGraph>) {
+    drive_with(planner, None)
+}
+
+fn drive_with(
+    planner: &mut dyn EgoPlanner,
+    safety: Option<&mut SafetyLayer>,
+) -> (History, RunLog, Arc<LaneGraph>) {
     let sc = scenario();
     sc.validate().unwrap();
     assert!(sc.agents.len() >= 30, "{}", sc.agents.len());
     let map = Arc::new(sc.build_map().unwrap());
     let mut sim = Simulation::new(Arc::new(sc), map.clone(), TrafficMode::Reactive);
     let tracker = LqrTracker::new(LqrConfig::nuplan());
-    let log = closed_loop::run(&mut sim, planner, None, &tracker);
+    let log = closed_loop::run(&mut sim, planner, safety, &tracker);
     (sim.into_history(), log, map)
 }
 
@@ -123,7 +149,8 @@ fn front_contacts(h: &History) -> Vec<(usize, u32)> {
         let ego = obs.ego.bounding_box(&h.vehicle);
         for a in &obs.agents {
             let b = a.bounding_box();
-            let ahead = (b.center.position() - ego.center.position()).dot(&ego.center.forward()) > 0.0;
+            let ahead =
+                (b.center.position() - ego.center.position()).dot(&ego.center.forward()) > 0.0;
             if ego.intersects(&b) && ahead && obs.ego.v > 0.05 {
                 out.push((k, a.id));
             }
@@ -152,7 +179,10 @@ fn min_gap_ahead(h: &History) -> f64 {
 fn check(name: &str, h: &History, map: &LaneGraph) -> (f64, f64) {
     let report = metrics::evaluate(h, map, None, &[]);
     let at_fault: Vec<_> = report.at_fault_collisions().collect();
-    assert!(at_fault.is_empty(), "{name}: at-fault collisions {at_fault:?}");
+    assert!(
+        at_fault.is_empty(),
+        "{name}: at-fault collisions {at_fault:?}"
+    );
     assert!(report.no_at_fault_collision());
     let contacts = front_contacts(h);
     assert!(contacts.is_empty(), "{name}: front contacts {contacts:?}");
@@ -183,7 +213,11 @@ fn idm_planner_drives_dense_traffic_without_at_fault_collision() {
     let last = h.observations.last().unwrap();
     assert!((last.ego.v - CRAWL_V).abs() < 0.5, "{}", last.ego.v);
     // It stays in its lane.
-    assert!(h.observations.iter().all(|o| (o.ego.pose.y - LANE_W).abs() < 0.3));
+    assert!(
+        h.observations
+            .iter()
+            .all(|o| (o.ego.pose.y - LANE_W).abs() < 0.3)
+    );
 }
 
 #[test]
@@ -205,7 +239,29 @@ fn pdm_closed_drives_dense_traffic_without_at_fault_collision() {
     let emergencies = log
         .ticks
         .iter()
-        .filter(|t| t.info.note.as_deref().is_some_and(|n| n.contains("emergency")))
+        .filter(|t| {
+            t.info
+                .note
+                .as_deref()
+                .is_some_and(|n| n.contains("emergency"))
+        })
         .count();
     println!("pdm_closed: {emergencies} emergency ticks");
+}
+
+#[test]
+fn the_safety_layer_stays_quiet_in_ordinary_dense_traffic() {
+    // IDM keeps 1.5 s headway and the traffic brakes at IDM rates (the slow
+    // car closing up on the crawler included): no intervention is due, and
+    // with none the run is bit-identical to the run without the layer.
+    let mut layer = SafetyLayer::new(SafetyConfig::default());
+    let (h_on, log_on, _) = drive_with(&mut IdmPlanner::default(), Some(&mut layer));
+    assert!(
+        log_on.interventions.is_empty(),
+        "{:?}",
+        log_on.interventions
+    );
+    let (h_off, log_off, _) = drive(&mut IdmPlanner::default());
+    assert_eq!(h_on, h_off);
+    assert_eq!(log_on, log_off);
 }

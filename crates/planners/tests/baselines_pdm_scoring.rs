@@ -30,7 +30,12 @@ fn parked(id: u32, x_rear: f64, y: f64) -> TrackedAgent {
 }
 
 /// Evaluates (and plans) with the ego on `lane` of `map` at speed `v`.
-fn evaluate(map: &LaneGraph, lane_y: f64, v: f64, agents: Vec<TrackedAgent>) -> (PdmEvaluation, point_planners::Plan) {
+fn evaluate(
+    map: &LaneGraph,
+    lane_y: f64,
+    v: f64,
+    agents: Vec<TrackedAgent>,
+) -> (PdmEvaluation, point_planners::Plan) {
     let obs = Observation {
         step: 0,
         time: 0.0,
@@ -66,11 +71,18 @@ fn an_offset_proposal_passes_a_car_sticking_into_the_lane_and_wins() {
     assert_eq!(best.offset, 1.0);
     assert_eq!(best.speed_fraction, 1.0);
     let s = &best.score;
-    assert_eq!((s.no_collision, s.drivable, s.direction, s.ttc), (1.0, 1.0, 1.0, 1.0));
+    assert_eq!(
+        (s.no_collision, s.drivable, s.direction, s.ttc),
+        (1.0, 1.0, 1.0, 1.0)
+    );
     assert_eq!(s.progress, 1.0);
     // The reference accelerates at 1.5 m/s² from 10 m/s: 40 + 12 = 52 m
     // in 4 s; the tracked ego lags it by the actuator and LQR delay.
-    assert!(s.progress_m > 48.0 && s.progress_m < 52.0, "{}", s.progress_m);
+    assert!(
+        s.progress_m > 48.0 && s.progress_m < 52.0,
+        "{}",
+        s.progress_m
+    );
     for p in &eval.proposals {
         if p.offset == 1.0 {
             continue;
@@ -110,7 +122,12 @@ fn a_free_road_goes_to_the_centerline_at_full_speed() {
         .find(|p| p.offset == 0.0 && p.speed_fraction == 0.2)
         .unwrap();
     assert!(slowest.score.progress < 0.8, "{:?}", slowest.score);
-    assert!(plan.trajectory.points.iter().all(|p| (p.pose.y - 3.5).abs() < 1e-9));
+    assert!(
+        plan.trajectory
+            .points
+            .iter()
+            .all(|p| (p.pose.y - 3.5).abs() < 1e-9)
+    );
 }
 
 #[test]
@@ -145,4 +162,35 @@ fn an_unavoidable_obstacle_triggers_the_emergency_stop() {
     let p = &plan.trajectory.points;
     assert!((p[10].v - 7.0).abs() < 1e-9, "{}", p[10].v);
     assert!(p.iter().all(|q| (q.pose.y - 3.5).abs() < 1e-9));
+}
+
+#[test]
+fn an_empty_configuration_stops_instead_of_panicking() {
+    let map = LaneGraph::new(straight_road(3, 3.5, 500.0, 20.0)).unwrap();
+    let obs = Observation {
+        step: 0,
+        time: 0.0,
+        ego: EgoState::at(Pose::new(EGO_X, 3.5, 0.0), 10.0),
+        agents: vec![],
+    };
+    let scene = SceneGraph::build(&map, &VEH, &obs, &[]);
+    let input = PlanningInput {
+        map: &map,
+        vehicle: &VEH,
+        observation: &obs,
+        scene: &scene,
+        route: &[],
+        expert: None,
+    };
+    let mut pdm = PdmClosed::new(PdmConfig {
+        lateral_offsets: vec![],
+        ..PdmConfig::default()
+    });
+    assert!(pdm.evaluate(&input).is_none());
+    let plan = pdm.plan(&input);
+    assert_eq!(plan.status, point_planners::PlannerStatus::Blocked);
+    assert!(plan.info.note.unwrap().contains("no proposals"));
+    // 3 m/s² from 10 m/s: stopped after 3.33 s.
+    assert_eq!(plan.trajectory.points.last().unwrap().v, 0.0);
+    assert!((plan.trajectory.points[10].v - 7.0).abs() < 1e-9);
 }

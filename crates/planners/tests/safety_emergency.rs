@@ -4,15 +4,17 @@
 //! intervention is recorded with its reason.
 
 use point_controller::{LqrConfig, LqrTracker};
-use point_planners::baselines::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
+use point_planners::baselines::lane_path::{
+    LanePath, LateralBlend, ProfilePoint, trajectory_along,
+};
 use point_planners::closed_loop::{self, RunLog};
 use point_planners::safety::{InterventionReason, SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, Plan, PlanInfo, PlannerStatus, PlanningInput};
 use point_sim::lane_graph::straight_road;
 use point_sim::scenario::FORMAT_VERSION;
 use point_sim::{
-    AgentKind, AgentPolicy, AgentSpec, AgentState, DT, EgoSpec, EgoState, History, Pose,
-    Recording, Scenario, Simulation, TrafficMode, VehicleParams,
+    AgentKind, AgentPolicy, AgentSpec, AgentState, DT, EgoSpec, EgoState, History, Pose, Recording,
+    Scenario, Simulation, TrafficMode, VehicleParams,
 };
 use std::collections::BTreeMap;
 use std::sync::Arc;

@@ -80,7 +80,12 @@ fn input<'a>(map: &'a LaneGraph, o: &'a Observation, scene: &'a SceneGraph) -> P
     }
 }
 
-fn filter(layer: &mut SafetyLayer, map: &LaneGraph, o: &Observation, p: Plan) -> Option<InterventionReason> {
+fn filter(
+    layer: &mut SafetyLayer,
+    map: &LaneGraph,
+    o: &Observation,
+    p: Plan,
+) -> Option<InterventionReason> {
     let scene = SceneGraph::build(map, &VEH, o, &[]);
     let out = layer.filter(p, &input(map, o, &scene));
     out.intervention.map(|i| i.reason)

@@ -45,7 +45,10 @@ pub fn compile(behaviours: &[Behaviour], ctx: &Context) -> Schedule {
     } else {
         behaviours.to_vec()
     };
-    let limit = ctx.speed_limit.unwrap_or(DEFAULT_SPEED_LIMIT).clamp(1.0, 70.0);
+    let limit = ctx
+        .speed_limit
+        .unwrap_or(DEFAULT_SPEED_LIMIT)
+        .clamp(1.0, 70.0);
     let horizon = ctx.horizon.unwrap_or(DEFAULT_HORIZON).max(0.2);
     let ids: Vec<String> = behaviours
         .iter()

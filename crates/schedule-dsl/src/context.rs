@@ -96,7 +96,9 @@ impl Context {
     pub fn from_scenario(scenario: &Scenario, map: &LaneGraph) -> Context {
         let vehicle = &scenario.ego.vehicle;
         let center = scenario.ego.initial.center(vehicle);
-        let hit = map.lane_at(&center).or_else(|| map.nearest_lane(&center, 5.0));
+        let hit = map
+            .lane_at(&center)
+            .or_else(|| map.nearest_lane(&center, 5.0));
         let pois = scenario
             .pois
             .iter()

@@ -48,7 +48,7 @@ pub enum LoadError {
         /// Its text.
         text: String,
         /// What is wrong, with its location.
-        diagnostic: Diagnostic,
+        diagnostic: Box<Diagnostic>,
     },
 }
 
@@ -61,7 +61,7 @@ impl LoadError {
                 name,
                 text,
                 diagnostic,
-            } => render_text(std::slice::from_ref(diagnostic), name, text),
+            } => render_text(std::slice::from_ref(diagnostic.as_ref()), name, text),
         }
     }
 
@@ -107,7 +107,7 @@ impl Document {
             Err(diagnostic) => Err(LoadError::Invalid {
                 name: name.to_string(),
                 text: text.to_string(),
-                diagnostic,
+                diagnostic: Box::new(diagnostic),
             }),
         }
     }

@@ -66,7 +66,11 @@ pub fn parse_text(data: &[u8]) {
         Ok((s, _spans)) => {
             let printed = syntax::print(&s);
             let again = syntax::parse(&printed).map(|(a, _)| a);
-            assert_eq!(again.as_ref(), Ok(&s), "printed text must parse back:\n{printed}");
+            assert_eq!(
+                again.as_ref(),
+                Ok(&s),
+                "printed text must parse back:\n{printed}"
+            );
             exercise(&s, "fuzz.dsl", text);
         }
         Err(d) => {
@@ -90,7 +94,11 @@ pub fn load_json(data: &[u8]) {
             if has_text_form(&s) {
                 let printed = syntax::print(&s);
                 let back = syntax::parse(&printed).map(|(a, _)| a);
-                assert_eq!(back.as_ref(), Ok(&s), "text form must parse back:\n{printed}");
+                assert_eq!(
+                    back.as_ref(),
+                    Ok(&s),
+                    "text form must parse back:\n{printed}"
+                );
             }
             exercise(&s, "fuzz.json", text);
         }

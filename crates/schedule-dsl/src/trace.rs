@@ -37,6 +37,9 @@ pub struct TickRecord {
     pub active: Option<String>,
     /// The phase that emitted it.
     pub phase: Phase,
+    /// Whether the command starts a new planner episode (see
+    /// [`crate::ScheduleRunner::fresh_command`]).
+    pub fresh: bool,
     /// The command.
     pub command: PlannerCommand,
 }

@@ -238,18 +238,19 @@ pub fn parse_instructions(text: &str, origin: &str) -> Result<Vec<Instruction>, 
             .intents
             .iter()
             .position(|i| matches!(i, Intent::PullOver | Intent::Stop))
+            && pos + 1 != ins.intents.len()
         {
-            if pos + 1 != ins.intents.len() {
-                return Err(bad(format!(
-                    "intents[{pos}]: {} must be the last intent",
-                    ins.intents[pos]
-                )));
-            }
+            return Err(bad(format!(
+                "intents[{pos}]: {} must be the last intent",
+                ins.intents[pos]
+            )));
         }
-        if let Some(poi) = &ins.params.poi {
-            if !POI_NAMES.contains(&poi.as_str()) {
-                return Err(bad(format!("params.poi: unknown point of interest {poi:?}")));
-            }
+        if let Some(poi) = &ins.params.poi
+            && !POI_NAMES.contains(&poi.as_str())
+        {
+            return Err(bad(format!(
+                "params.poi: unknown point of interest {poi:?}"
+            )));
         }
         let stops = ins
             .intents
@@ -262,12 +263,12 @@ pub fn parse_instructions(text: &str, origin: &str) -> Result<Vec<Instruction>, 
                     .into(),
             ));
         }
-        if let Some(v) = ins.params.target_speed_mps {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(format!(
-                    "params.target_speed_mps: must be a positive number, got {v}"
-                )));
-            }
+        if let Some(v) = ins.params.target_speed_mps
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(bad(format!(
+                "params.target_speed_mps: must be a positive number, got {v}"
+            )));
         }
         out.push(ins);
     }

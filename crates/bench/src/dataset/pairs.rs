@@ -29,9 +29,11 @@
 //!
 //! Each instruction gets [`PAIRS_PER_INSTRUCTION`] contexts in distinct
 //! scenarios (at least [`MIN_PAIRS_PER_INSTRUCTION`]). Instructions with the
-//! fewest eligible contexts choose first; each choice prefers, in order, a
-//! density and then a start lane not yet used by the instruction, the least
-//! used context, the least used scenario, and finally a seeded random key.
+//! fewest eligible contexts choose first; each choice minimises a cost —
+//! 2 if the instruction already has a pair of that density, plus 1 if it
+//! already has one from that start lane, plus the number of pairs the context
+//! already has — then prefers the least used scenario, and finally a seeded
+//! random key.
 
 use super::DatasetError;
 use super::instructions::{Instruction, Intent, Need, Params};
@@ -266,10 +268,10 @@ pub fn eligible(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Behaviour>> {
     if !ins.needs.iter().all(|&n| ctx.provides(n, side)) {
         return None;
     }
-    if let Some(poi) = &ins.params.poi {
-        if !ctx.pois.contains(poi) {
-            return None;
-        }
+    if let Some(poi) = &ins.params.poi
+        && !ctx.pois.contains(poi)
+    {
+        return None;
     }
     let band = 20.0 / 3.6 + 1e-6;
     if let Some(v) = ins.params.target_speed_mps {
@@ -290,7 +292,8 @@ pub fn eligible(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Behaviour>> {
         }
     }
     let speeds_up = matches!(ins.intents.first(), Some(Intent::Accelerate))
-        || (ins.intents.first() == Some(&Intent::KeepLane) && ins.params.target_speed_mps.is_some());
+        || (ins.intents.first() == Some(&Intent::KeepLane)
+            && ins.params.target_speed_mps.is_some());
     let mentions_leader =
         ins.needs.contains(&Need::SlowLeader) || ins.needs.contains(&Need::TruckLeader);
     if speeds_up && !mentions_leader && (ctx.slow_leader || ctx.truck_leader) {
@@ -354,10 +357,9 @@ pub fn build_pairs(
                     let same_lane = mine
                         .iter()
                         .any(|&m| contexts[m].facts.lane == ctx.facts.lane);
+                    let used = ctx_use.get(c).copied().unwrap_or(0);
                     (
-                        same_density,
-                        same_lane,
-                        ctx_use.get(c).copied().unwrap_or(0),
+                        2 * usize::from(same_density) + usize::from(same_lane) + used,
                         scen_use
                             .get(ctx.facts.scenario.as_str())
                             .copied()

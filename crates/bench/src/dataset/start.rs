@@ -46,9 +46,12 @@ pub fn start_lanes(scenario: &Scenario) -> Result<Vec<usize>, DatasetError> {
     v.iter()
         .enumerate()
         .map(|(i, x)| {
-            x.as_u64()
-                .map(|l| l as usize)
-                .ok_or_else(|| bad(scenario, format!("metadata.start_lanes[{i}]: not a lane index")))
+            x.as_u64().map(|l| l as usize).ok_or_else(|| {
+                bad(
+                    scenario,
+                    format!("metadata.start_lanes[{i}]: not a lane index"),
+                )
+            })
         })
         .collect()
 }

@@ -16,7 +16,10 @@
 //! 2. vehicles whose decision slot has come (once per second, staggered by
 //!    id) evaluate MOBIL for both neighbour lanes, in id order, each
 //!    committed change being visible to the next decision, so two vehicles
-//!    cannot claim the same gap;
+//!    cannot claim the same gap. Safety needs real gaps to the new leader
+//!    and follower and at most `safe_decel` braking for either; the
+//!    incentive follows keep-right rules (moving left only for one's own
+//!    gain, moving right also for the followers');
 //! 3. everyone integrates (speeds never go negative); a lane change moves `d`
 //!    along a quintic smooth step over the driver's lane-change time.
 //!
@@ -182,7 +185,8 @@ impl Road {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Change {
     from: usize,
-    elapsed: f64,
+    /// Steps of the change done so far.
+    steps: u32,
     d_from: f64,
     d_to: f64,
 }
@@ -380,10 +384,10 @@ impl TrafficSim {
             let new_follower = self.follower_in(i, target, None);
             // Safety: real gaps on both sides and a bearable deceleration.
             let min_front = 2.0 + 0.3 * me.v;
-            if let Some(l) = new_leader {
-                if self.gap(i, l) < min_front {
-                    continue;
-                }
+            if let Some(l) = new_leader
+                && self.gap(i, l) < min_front
+            {
+                continue;
             }
             let a_me_new = self.accel_behind(i, new_leader);
             if a_me_new < -driver.safe_decel {
@@ -402,12 +406,21 @@ impl TrafficSim {
                 let before = self.accel_behind(f, new_leader);
                 d_new_f = after - before;
             }
-            let bias = if target > lane {
-                driver.keep_right_bias
+            // Keep-right rules: a move to the left must pay for itself
+            // (the old follower's gain does not count, so slow drivers do
+            // not pull out to let others by) and beat the keep-right bias; a
+            // move to the right counts everyone and earns the bias.
+            let (incentive, bias) = if target > lane {
+                (
+                    a_me_new - a_me + driver.politeness * d_new_f,
+                    driver.keep_right_bias,
+                )
             } else {
-                -driver.keep_right_bias
+                (
+                    a_me_new - a_me + driver.politeness * (d_new_f + d_old_f),
+                    -driver.keep_right_bias,
+                )
             };
-            let incentive = a_me_new - a_me + driver.politeness * (d_new_f + d_old_f);
             let margin = incentive - driver.change_threshold - bias;
             if margin > 0.0 && best.is_none_or(|(_, m)| margin > m) {
                 best = Some((target, margin));
@@ -427,7 +440,7 @@ impl TrafficSim {
             })
             .collect();
         // 2. Lane-change decisions, in index order, each visible to the next.
-        for i in 0..n {
+        for (i, acc) in accel.iter_mut().enumerate() {
             let v = &self.vehicles[i];
             let st = &self.states[i];
             if v.ghost
@@ -435,7 +448,7 @@ impl TrafficSim {
                 || st.change.is_some()
                 || st.cooldown > 0.0
                 || st.v < MIN_CHANGE_SPEED
-                || (self.step + v.id) % DECISION_PERIOD != 0
+                || !(self.step + v.id).is_multiple_of(DECISION_PERIOD)
             {
                 continue;
             }
@@ -445,7 +458,7 @@ impl TrafficSim {
                 let st = &mut self.states[i];
                 st.change = Some(Change {
                     from,
-                    elapsed: 0.0,
+                    steps: 0,
                     d_from: st.d,
                     d_to,
                 });
@@ -453,7 +466,7 @@ impl TrafficSim {
                 self.lane_changes += 1;
                 let lanes = self.lanes_of(i);
                 let a = self.accel_behind(i, self.leader_in(i, &lanes, None));
-                accel[i] = accel[i].min(a);
+                *acc = acc.min(a);
             }
         }
         // 3. Integration.
@@ -470,8 +483,8 @@ impl TrafficSim {
             st.accel = applied;
             match st.change {
                 Some(mut c) => {
-                    c.elapsed += DT;
-                    let u = (c.elapsed / change_time).min(1.0);
+                    c.steps += 1;
+                    let u = (f64::from(c.steps) * DT / change_time).min(1.0);
                     let shape = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
                     let slope = 30.0 * u * u * (1.0 - u) * (1.0 - u) / change_time;
                     st.d = c.d_from + (c.d_to - c.d_from) * shape;
@@ -602,28 +615,51 @@ mod tests {
         let change = fast.iter().position(|s| s.lane == 1).unwrap();
         // It decides before it has had to brake to the leader's speed.
         assert!(fast[change].v > 12.0, "{}", fast[change].v);
-        // The change takes 4 s and ends centred in lane 1.
+        // The change takes 4 s (40 steps; the first sample in lane 1
+        // already holds one) and ends centred in lane 1.
         let done = fast.iter().position(|s| s.d == 3.5).unwrap();
-        assert_eq!(done - change, 40);
+        assert_eq!(done - change, 39);
         assert!(fast.last().unwrap().s > log.samples[1].last().unwrap().s + 30.0);
         assert!(min_same_lane_gap(&road(2), &log).unwrap() > 5.0);
     }
 
     #[test]
     fn mobil_waits_when_the_target_lane_is_blocked() {
-        // The left lane holds a car right beside the fast one, at the same
-        // speed: changing would cut it off, so the fast car stays and brakes.
+        // The same fast car and slow leader, but the left lane is a queue
+        // of short-headway drivers that keep their lane (an exit queue),
+        // at the leader's speed and their IDM
+        // equilibrium gap (2 + 0.5 · 8) / sqrt(1 − 0.8⁴) = 7.8 m: no gap is
+        // safe, so the fast car stays and settles behind the leader.
+        let mut cars = vec![car(1, 0, 0.0, 20.0, 25.0), car(2, 0, 50.0, 8.0, 8.0)];
+        let gap = 6.0 / (1.0f64 - 0.8f64.powi(4)).sqrt();
+        let mut s = 120.0;
+        let mut id = 3;
+        while s > -120.0 {
+            let mut c = car(id, 1, s, 8.0, if id == 3 { 8.0 } else { 10.0 });
+            c.driver.headway = 0.5;
+            c.driver.may_change_lanes = false;
+            cars.push(c);
+            s -= 4.5 + gap;
+            id += 1;
+        }
+        let log = TrafficSim::run(road(2), cars, 300);
+        assert_eq!(log.lane_changes, 0);
+        assert!(log.samples[0].iter().all(|s| s.lane == 0));
+        assert!((log.samples[0].last().unwrap().v - 8.0).abs() < 0.2);
+        assert!(min_same_lane_gap(&road(2), &log).unwrap() > 4.0);
+    }
+
+    #[test]
+    fn slow_drivers_do_not_pull_out_to_the_left() {
+        // A slow car with a fast one behind it does not move left to let
+        // it by (keep-right rules); the fast one overtakes on the left.
         let log = TrafficSim::run(
             road(2),
-            vec![
-                car(1, 0, 0.0, 15.0, 25.0),
-                car(2, 0, 40.0, 8.0, 8.0),
-                car(3, 1, 1.0, 15.0, 15.0),
-            ],
-            40,
+            vec![car(1, 0, 0.0, 20.0, 25.0), car(2, 0, 50.0, 8.0, 8.0)],
+            100,
         );
-        assert!(log.samples[0].iter().all(|s| s.lane == 0));
-        assert!(log.samples[0].last().unwrap().v < 12.0);
+        assert!(log.samples[1].iter().all(|s| s.lane == 0));
+        assert!(log.samples[0].iter().any(|s| s.lane == 1));
     }
 
     #[test]

@@ -149,11 +149,7 @@ impl LanePath {
     /// and lateral slope `dd_ds`.
     pub fn pose_at(&self, s: f64, d: f64, dd_ds: f64) -> Pose {
         let p = self.line.frenet_to_world(s, d);
-        Pose::new(
-            p.x,
-            p.y,
-            wrap_angle(self.line.heading_at(s) + dd_ds.atan()),
-        )
+        Pose::new(p.x, p.y, wrap_angle(self.line.heading_at(s) + dd_ds.atan()))
     }
 }
 
@@ -219,7 +215,11 @@ pub struct ProfilePoint {
 /// trajectory in the world frame. Headings follow the path plus the slope
 /// of the offset; curvatures are the path's (scaled for the offset) plus
 /// the offset's second derivative.
-pub fn trajectory_along(path: &LanePath, profile: &[ProfilePoint], lat: &LateralBlend) -> Trajectory {
+pub fn trajectory_along(
+    path: &LanePath,
+    profile: &[ProfilePoint],
+    lat: &LateralBlend,
+) -> Trajectory {
     let line = path.line();
     Trajectory::new(
         profile
@@ -243,9 +243,20 @@ pub fn trajectory_along(path: &LanePath, profile: &[ProfilePoint], lat: &Lateral
 /// A constant-deceleration stop profile from speed `v0` at arc length `s0`
 /// and time `t0`: `n + 1` samples `dt` apart, decelerating at `decel`
 /// (m/s², positive) until standstill, then holding.
-pub fn braking_profile(t0: f64, s0: f64, v0: f64, decel: f64, dt: f64, n: usize) -> Vec<ProfilePoint> {
+pub fn braking_profile(
+    t0: f64,
+    s0: f64,
+    v0: f64,
+    decel: f64,
+    dt: f64,
+    n: usize,
+) -> Vec<ProfilePoint> {
     let v0 = v0.max(0.0);
-    let t_stop = if decel > 0.0 { v0 / decel } else { f64::INFINITY };
+    let t_stop = if decel > 0.0 {
+        v0 / decel
+    } else {
+        f64::INFINITY
+    };
     (0..=n)
         .map(|k| {
             let tau = k as f64 * dt;

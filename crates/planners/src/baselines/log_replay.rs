@@ -1,6 +1,8 @@
 //! Log replay: the ego follows the expert's trajectory from the current
 //! time (nuPlan's `LogFuturePlanner`). The tracker closes the loop, so the
-//! ego reproduces the expert up to tracking error.
+//! ego reproduces the expert up to tracking error. Past the end of the log
+//! the last expert state is extrapolated at constant velocity, and the
+//! status turns `Done`.
 
 use crate::command::PlannerStatus;
 use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
@@ -56,27 +58,32 @@ impl EgoPlanner for LogReplay {
         let points = (0..=n)
             .map(|i| {
                 let k = k0 + i;
-                let idx = k.min(last);
-                let st = &expert[idx];
-                // Past the end of the log the expert stands at its last pose.
-                let beyond = k >= last;
-                let (a, curvature) = if beyond {
-                    (0.0, 0.0)
-                } else {
-                    let nx = &expert[idx + 1];
-                    let ds = (nx.pose.position() - st.pose.position()).norm();
-                    let kappa = if ds > 1e-3 {
-                        wrap_angle(nx.pose.heading - st.pose.heading) / ds
-                    } else {
-                        0.0
+                let t = obs.time + i as f64 * DT;
+                if k >= last {
+                    // Past the end of the log the expert's last state is
+                    // extrapolated at constant velocity.
+                    let st = &expert[last];
+                    let ds = st.v * (k - last) as f64 * DT;
+                    return TrajectoryPoint {
+                        t,
+                        pose: st.pose.advanced(ds),
+                        v: st.v,
+                        a: 0.0,
+                        curvature: 0.0,
                     };
-                    ((nx.v - st.v) / DT, kappa)
+                }
+                let (st, nx) = (&expert[k], &expert[k + 1]);
+                let ds = (nx.pose.position() - st.pose.position()).norm();
+                let curvature = if ds > 1e-3 {
+                    wrap_angle(nx.pose.heading - st.pose.heading) / ds
+                } else {
+                    0.0
                 };
                 TrajectoryPoint {
-                    t: obs.time + i as f64 * DT,
+                    t,
                     pose: st.pose,
-                    v: if k > last { 0.0 } else { st.v },
-                    a,
+                    v: st.v,
+                    a: (nx.v - st.v) / DT,
                     curvature,
                 }
             })

@@ -15,8 +15,10 @@ pub mod idm;
 pub mod lane_path;
 pub mod log_replay;
 pub mod pdm_closed;
+pub mod single;
 
 pub use idm::{IdmPlanner, IdmPlannerConfig};
 pub use lane_path::LanePath;
 pub use log_replay::LogReplay;
 pub use pdm_closed::{PdmClosed, PdmConfig, PdmEvaluation, Proposal, ProposalScore};
+pub use single::SinglePlanner;

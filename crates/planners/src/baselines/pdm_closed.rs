@@ -198,9 +198,12 @@ impl PdmClosed {
     }
 
     /// Generates, simulates and scores the proposals. `None` when the ego is
-    /// off the map.
+    /// off the map or the configuration lists no offsets or no speeds.
     pub fn evaluate(&self, input: &PlanningInput<'_>) -> Option<PdmEvaluation> {
         let cfg = &self.config;
+        if cfg.lateral_offsets.is_empty() || cfg.speed_fractions.is_empty() {
+            return None;
+        }
         let obs = input.observation;
         let veh = input.vehicle;
         let ego = &obs.ego;
@@ -238,7 +241,8 @@ impl PdmClosed {
             })
             .collect();
         let model = KinematicBicycle::new(*veh);
-        let mut proposals = Vec::with_capacity(cfg.lateral_offsets.len() * cfg.speed_fractions.len());
+        let mut proposals =
+            Vec::with_capacity(cfg.lateral_offsets.len() * cfg.speed_fractions.len());
         for &offset in &cfg.lateral_offsets {
             let lat = LateralBlend {
                 s0: f.s,
@@ -253,7 +257,9 @@ impl PdmClosed {
                 states.push(*ego);
                 let mut st = *ego;
                 for k in 0..n {
-                    let cmd = self.tracker.track(&st, obs.time + k as f64 * DT, &trajectory, veh);
+                    let cmd = self
+                        .tracker
+                        .track(&st, obs.time + k as f64 * DT, &trajectory, veh);
                     st = model.step(&st, &cmd, DT);
                     states.push(st);
                 }
@@ -379,7 +385,11 @@ impl PdmClosed {
                     }
                     touched[i] = true;
                     if ego_at_fault(&ego_box, st.v, &a.boxes[k]) {
-                        let m = if a.kind == AgentKind::StaticObject { 0.5 } else { 0.0 };
+                        let m = if a.kind == AgentKind::StaticObject {
+                            0.5
+                        } else {
+                            0.0
+                        };
                         if collision_time.is_none() {
                             collision_time = Some(k as f64 * DT);
                             collided_track = Some(a.id);
@@ -484,7 +494,10 @@ impl EgoPlanner for PdmClosed {
                 trajectory: emergency_trajectory(input, 3.0, horizon),
                 status: PlannerStatus::Blocked,
                 info: PlanInfo {
-                    note: Some("pdm_closed: off the map, stopping".into()),
+                    note: Some(
+                        "pdm_closed: no proposals (off the map or none configured), stopping"
+                            .into(),
+                    ),
                     ..PlanInfo::default()
                 },
             };

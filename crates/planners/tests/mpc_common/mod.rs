@@ -152,6 +152,16 @@ pub fn check_plan(plan: &Plan, now: f64, limit: f64) {
 pub fn drive(
     scenario: Scenario,
     steps: usize,
+    command: impl FnMut(usize, &Observation, &SceneGraph) -> PlannerCommand,
+) -> (Vec<Tick>, Simulation) {
+    drive_with(PlannerConfig::default(), scenario, steps, command)
+}
+
+/// [`drive`] with a given planner configuration.
+pub fn drive_with(
+    config: PlannerConfig,
+    scenario: Scenario,
+    steps: usize,
     mut command: impl FnMut(usize, &Observation, &SceneGraph) -> PlannerCommand,
 ) -> (Vec<Tick>, Simulation) {
     let scenario = Arc::new(scenario);
@@ -162,7 +172,7 @@ pub fn drive(
         .map(|l| l.speed_limit)
         .fold(0.0, f64::max);
     let mut sim = Simulation::new(Arc::clone(&scenario), Arc::clone(&map), TrafficMode::AsRecorded);
-    let mut stack = PlannerStack::try_new(PlannerConfig::default()).expect("default config");
+    let mut stack = PlannerStack::try_new(config).expect("valid config");
     let tracker = LqrTracker::new(LqrConfig::nuplan());
     let mut log = Vec::with_capacity(steps);
     for i in 0..steps {

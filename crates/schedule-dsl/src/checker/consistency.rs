@@ -2,9 +2,9 @@
 //! predicates can change value under the planner that runs while they are
 //! checked.
 
+use super::StepIndex;
 use super::facts::{Facts, Tri};
 use super::lanes::Flow;
-use super::StepIndex;
 use crate::ast::*;
 use crate::context::Context;
 use crate::diagnostic::{Code, Diagnostic};
@@ -67,11 +67,7 @@ pub(super) fn behaviours(s: &Schedule, index: &StepIndex<'_>, out: &mut Vec<Diag
             d.name(),
             r.name()
         ),
-        (None, Some(d)) => format!(
-            "the steps end before behaviour {} (`{}`)",
-            k + 1,
-            d.name()
-        ),
+        (None, Some(d)) => format!("the steps end before behaviour {} (`{}`)", k + 1, d.name()),
         (Some(r), None) => format!(
             "the steps go on with `{}` after the declared sequence ends",
             r.name()

@@ -126,7 +126,9 @@ impl Facts<'_> {
             Predicate::InLane { lane: r } => match r {
                 LaneRef::Target => Tri::of(self.delta() == 0),
                 LaneRef::Start => Tri::True,
-                LaneRef::Index { index } => lane.map_or(Tri::Unknown, |l| Tri::of(l == *index as usize)),
+                LaneRef::Index { index } => {
+                    lane.map_or(Tri::Unknown, |l| Tri::of(l == *index as usize))
+                }
             },
             Predicate::PlannerIs { .. } => Tri::False,
         }
@@ -245,7 +247,11 @@ impl Facts<'_> {
                     may_true: r.may_false,
                     may_false: r.may_true,
                     why_never: (!r.may_false).then(|| {
-                        format!("`{}` always holds while `{}` runs", printer::predicate(arg), self.planner_name())
+                        format!(
+                            "`{}` always holds while `{}` runs",
+                            printer::predicate(arg),
+                            self.planner_name()
+                        )
                     }),
                 }
             }
@@ -272,20 +278,24 @@ impl Facts<'_> {
         if let (Some(op), Some(planner)) = (speed_cmp, self.planner) {
             let rising = matches!(op, CmpOp::Gt | CmpOp::Ge);
             let blocked = match planner {
-                PlannerCall::Decelerate { .. } if rising => Some("the speed does not rise while decelerating"),
-                PlannerCall::Accelerate { .. } if !rising => Some("the speed does not fall while accelerating"),
+                PlannerCall::Decelerate { .. } if rising => {
+                    Some("the speed does not rise while decelerating")
+                }
+                PlannerCall::Accelerate { .. } if !rising => {
+                    Some("the speed does not fall while accelerating")
+                }
                 _ => None,
             };
-            if let Some(reason) = blocked {
-                if self.eval_at(p, None) != Tri::True {
-                    return Reach {
-                        may_true: false,
-                        may_false: true,
-                        why_never: Some(format!(
-                            "{reason}, so `{text}` can hold only if it already holds at the start"
-                        )),
-                    };
-                }
+            if let Some(reason) = blocked
+                && self.eval_at(p, None) != Tri::True
+            {
+                return Reach {
+                    may_true: false,
+                    may_false: true,
+                    why_never: Some(format!(
+                        "{reason}, so `{text}` can hold only if it already holds at the start"
+                    )),
+                };
             }
         }
         let (a, b) = (self.interval(lhs), self.interval(rhs));
@@ -296,7 +306,11 @@ impl Facts<'_> {
             CmpOp::Ge => (a.hi >= b.lo, a.lo < b.hi),
         };
         let why_never = (!may_true).then(|| {
-            let q = if matches!(lhs, Quantity::Const { .. }) { rhs } else { lhs };
+            let q = if matches!(lhs, Quantity::Const { .. }) {
+                rhs
+            } else {
+                lhs
+            };
             let iv = self.interval(q);
             format!(
                 "`{}` stays within {} to {} while `{}` runs, so `{text}` never holds",
@@ -329,9 +343,9 @@ impl Facts<'_> {
             for x in self.reach_from(s) {
                 seen.push(x);
                 let v = match p {
-                    Predicate::LaneExists { side: Neighbour::Left } => {
-                        n.map_or(Tri::Unknown, |n| Tri::of(x + 1 < n))
-                    }
+                    Predicate::LaneExists {
+                        side: Neighbour::Left,
+                    } => n.map_or(Tri::Unknown, |n| Tri::of(x + 1 < n)),
                     Predicate::LaneExists {
                         side: Neighbour::Right,
                     } => Tri::of(x > 0),

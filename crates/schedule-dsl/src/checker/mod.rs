@@ -9,7 +9,6 @@ mod scene;
 mod structure;
 mod units;
 
-
 use crate::ast::{GuardAction, PlannerCall, Predicate, Quantity, Schedule};
 use crate::context::Context;
 use crate::diagnostic::{Diagnostic, has_errors};

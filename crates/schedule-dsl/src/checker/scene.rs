@@ -54,15 +54,17 @@ pub(super) fn check(s: &Schedule, ctx: &Context, flow: Option<&Flow>, out: &mut 
     }
     if let Some(limit) = ctx.speed_limit {
         for (ptr, call, _) in calls(s) {
-            if let Some(v) = call.target_speed() {
-                if v > limit + 1e-9 {
-                    out.push(Diagnostic::new(
-                        Code::SpeedAboveLimit,
-                        format!("{ptr}/target_speed"),
-                        format!("target speed {v} m/s is above the speed limit of {limit} m/s"),
-                        format!("use at most {limit} m/s, or leave `target_speed` out to drive at the limit"),
-                    ));
-                }
+            if let Some(v) = call.target_speed()
+                && v > limit + 1e-9
+            {
+                out.push(Diagnostic::new(
+                    Code::SpeedAboveLimit,
+                    format!("{ptr}/target_speed"),
+                    format!("target speed {v} m/s is above the speed limit of {limit} m/s"),
+                    format!(
+                        "use at most {limit} m/s, or leave `target_speed` out to drive at the limit"
+                    ),
+                ));
             }
         }
     }
@@ -105,15 +107,17 @@ pub(super) fn check(s: &Schedule, ctx: &Context, flow: Option<&Flow>, out: &mut 
                 if let Predicate::InLane {
                     lane: LaneRef::Index { index },
                 } = p
+                    && *index as usize >= n
                 {
-                    if *index as usize >= n {
-                        out.push(Diagnostic::new(
-                            Code::LaneOutOfRoad,
-                            format!("{ptr}/lane/index"),
-                            format!("lane {index} does not exist: the road has {n} lane(s), 0 to {}", n.saturating_sub(1)),
-                            "lane indices count from the right: 0 is the rightmost",
-                        ));
-                    }
+                    out.push(Diagnostic::new(
+                        Code::LaneOutOfRoad,
+                        format!("{ptr}/lane/index"),
+                        format!(
+                            "lane {index} does not exist: the road has {n} lane(s), 0 to {}",
+                            n.saturating_sub(1)
+                        ),
+                        "lane indices count from the right: 0 is the rightmost",
+                    ));
                 }
             });
         }

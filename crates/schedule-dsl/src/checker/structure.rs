@@ -31,25 +31,26 @@ pub(super) fn check(s: &Schedule, index: &StepIndex<'_>, out: &mut Vec<Diagnosti
     reachability(s, index, out);
     loops(s, index, out);
     for (i, st) in s.steps.iter().enumerate() {
-        if let Some(r) = &st.repeat {
-            if r.max_times == 0 || r.max_times > MAX_REPEAT {
-                out.push(Diagnostic::new(
-                    Code::RepeatBound,
-                    format!("/steps/{i}/repeat/max_times"),
-                    format!(
-                        "step `{}` repeats at most {} times; the bound must be 1 to {MAX_REPEAT}",
-                        st.id, r.max_times
-                    ),
-                    "write e.g. `repeat until is_rightmost at most 3 times`",
-                ));
-            }
+        if let Some(r) = &st.repeat
+            && (r.max_times == 0 || r.max_times > MAX_REPEAT)
+        {
+            out.push(Diagnostic::new(
+                Code::RepeatBound,
+                format!("/steps/{i}/repeat/max_times"),
+                format!(
+                    "step `{}` repeats at most {} times; the bound must be 1 to {MAX_REPEAT}",
+                    st.id, r.max_times
+                ),
+                "write e.g. `repeat until is_rightmost at most 3 times`",
+            ));
         }
-        if let Some(start) = &st.start {
-            if matches!(
+        if let Some(start) = &st.start
+            && matches!(
                 start.hold.behaviour(),
                 Behaviour::ChangeLeft | Behaviour::ChangeRight
-            ) {
-                out.push(Diagnostic::new(
+            )
+        {
+            out.push(Diagnostic::new(
                     Code::HoldChangesLane,
                     format!("/steps/{i}/start/hold"),
                     format!(
@@ -59,7 +60,6 @@ pub(super) fn check(s: &Schedule, index: &StepIndex<'_>, out: &mut Vec<Diagnosti
                     ),
                     "hold with keep_lane, accelerate or decelerate, and put the lane change in its own step",
                 ));
-            }
         }
     }
     predicates(s, out);
@@ -142,25 +142,25 @@ fn unknown_step(
 
 fn references(s: &Schedule, index: &StepIndex<'_>, out: &mut Vec<Diagnostic>) {
     for (i, st) in s.steps.iter().enumerate() {
-        if let Some(n) = &st.next {
-            if index.get(n).is_none() {
-                let from = format!("`next` of step `{}`", st.id);
-                unknown_step(out, s, format!("/steps/{i}/next"), n, &from);
-            }
+        if let Some(n) = &st.next
+            && index.get(n).is_none()
+        {
+            let from = format!("`next` of step `{}`", st.id);
+            unknown_step(out, s, format!("/steps/{i}/next"), n, &from);
         }
-        if let OnTimeout::Goto { step } = &st.timeout.then {
-            if index.get(step).is_none() {
-                let from = format!("the timeout of step `{}`", st.id);
-                unknown_step(out, s, format!("/steps/{i}/timeout/then/step"), step, &from);
-            }
+        if let OnTimeout::Goto { step } = &st.timeout.then
+            && index.get(step).is_none()
+        {
+            let from = format!("the timeout of step `{}`", st.id);
+            unknown_step(out, s, format!("/steps/{i}/timeout/then/step"), step, &from);
         }
     }
     for (g, guard) in s.guards.iter().enumerate() {
-        if let GuardAction::Goto { step } = &guard.then {
-            if index.get(step).is_none() {
-                let from = format!("guard `{}`", guard.id);
-                unknown_step(out, s, format!("/guards/{g}/then/step"), step, &from);
-            }
+        if let GuardAction::Goto { step } = &guard.then
+            && index.get(step).is_none()
+        {
+            let from = format!("guard `{}`", guard.id);
+            unknown_step(out, s, format!("/guards/{g}/then/step"), step, &from);
         }
     }
 }
@@ -172,10 +172,10 @@ pub(crate) fn edges(st: &Step, index: &StepIndex<'_>) -> Vec<usize> {
     if let Some(n) = st.next.as_deref().and_then(|n| index.get(n)) {
         e.push(n);
     }
-    if let OnTimeout::Goto { step } = &st.timeout.then {
-        if let Some(t) = index.get(step) {
-            e.push(t);
-        }
+    if let OnTimeout::Goto { step } = &st.timeout.then
+        && let Some(t) = index.get(step)
+    {
+        e.push(t);
     }
     e
 }
@@ -312,36 +312,33 @@ fn predicates(s: &Schedule, out: &mut Vec<Diagnostic>) {
             ));
         }
         walk(site.pred, &site.pointer, &mut |node, ptr| {
-            if let Predicate::All { args } | Predicate::Any { args } = node {
-                if args.is_empty() {
-                    let name = if matches!(node, Predicate::All { .. }) {
-                        "all"
-                    } else {
-                        "any"
-                    };
-                    out.push(Diagnostic::new(
-                        Code::EmptyCombinator,
-                        ptr,
-                        format!("`{name}()` has no operands"),
-                        "give it at least one predicate, or remove it",
-                    ));
-                }
+            if let Predicate::All { args } | Predicate::Any { args } = node
+                && args.is_empty()
+            {
+                let name = if matches!(node, Predicate::All { .. }) {
+                    "all"
+                } else {
+                    "any"
+                };
+                out.push(Diagnostic::new(
+                    Code::EmptyCombinator,
+                    ptr,
+                    format!("`{name}()` has no operands"),
+                    "give it at least one predicate, or remove it",
+                ));
             }
         });
         // Captured vehicles are in scope only in the `done` of the step
         // that captures them.
         let captures: BTreeSet<&str> = match (site.role, site.step) {
-            (Role::Done, Some(i)) => s.steps[i]
-                .capture
-                .iter()
-                .map(|c| c.name.as_str())
-                .collect(),
+            (Role::Done, Some(i)) => s.steps[i].capture.iter().map(|c| c.name.as_str()).collect(),
             _ => BTreeSet::new(),
         };
         quantities(site.pred, &site.pointer, &mut |q, ptr| {
-            if let Some(VehicleRef::Captured { name }) = q.vehicle() {
-                if !captures.contains(name.as_str()) {
-                    let help = match site.role {
+            if let Some(VehicleRef::Captured { name }) = q.vehicle()
+                && !captures.contains(name.as_str())
+            {
+                let help = match site.role {
                         Role::Done => {
                             let step = site.step.map_or("", |i| s.steps[i].id.as_str());
                             format!("add `capture {name} = lead` (or another slot) to step `{step}`")
@@ -350,13 +347,12 @@ fn predicates(s: &Schedule, out: &mut Vec<Diagnostic>) {
                         Role::Until => "captures are made anew each run of a repeated step; refer to a slot such as `lead` here".to_string(),
                         Role::Guard => "guards cannot see captured vehicles; refer to a slot such as `lead`".to_string(),
                     };
-                    out.push(Diagnostic::new(
-                        Code::UnknownCapture,
-                        format!("{ptr}/vehicle/name"),
-                        format!("no vehicle named `{name}` is captured here"),
-                        help,
-                    ));
-                }
+                out.push(Diagnostic::new(
+                    Code::UnknownCapture,
+                    format!("{ptr}/vehicle/name"),
+                    format!("no vehicle named `{name}` is captured here"),
+                    help,
+                ));
             }
         });
     }

@@ -115,9 +115,10 @@ pub(super) fn check(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
                 "every step needs a positive timeout within the scenario",
             ));
         }
-        if let Some(d) = st.debounce {
-            if !(d.is_finite() && d > 0.0 && d < after) {
-                out.push(Diagnostic::new(
+        if let Some(d) = st.debounce
+            && !(d.is_finite() && d > 0.0 && d < after)
+        {
+            out.push(Diagnostic::new(
                     Code::DurationOutOfRange,
                     format!("/steps/{i}/for"),
                     format!(
@@ -126,13 +127,13 @@ pub(super) fn check(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
                     ),
                     "shorten the `for` duration or lengthen the timeout",
                 ));
-            }
         }
     }
     for (g, guard) in s.guards.iter().enumerate() {
-        if let Some(d) = guard.debounce {
-            if !(d.is_finite() && d > 0.0 && d <= horizon) {
-                out.push(Diagnostic::new(
+        if let Some(d) = guard.debounce
+            && !(d.is_finite() && d > 0.0 && d <= horizon)
+        {
+            out.push(Diagnostic::new(
                     Code::DurationOutOfRange,
                     format!("/guards/{g}/for"),
                     format!(
@@ -141,7 +142,6 @@ pub(super) fn check(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
                     ),
                     "use a short debounce such as `for 0.5 s`",
                 ));
-            }
         }
     }
 }

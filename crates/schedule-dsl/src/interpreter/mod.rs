@@ -45,6 +45,7 @@ pub struct ScheduleRunner {
     seq: u64,
     finished: bool,
     active: Option<String>,
+    fresh: bool,
 }
 
 impl ScheduleRunner {
@@ -84,6 +85,7 @@ impl ScheduleRunner {
             seq: 0,
             finished: false,
             active: None,
+            fresh: false,
         })
     }
 
@@ -110,9 +112,10 @@ impl ScheduleRunner {
             scene: scene.clone(),
             status,
         });
-        let sent = self.ticks.send(Some(tick)).is_ok();
+        // A failed send means the driver task is gone: no command comes.
         let mut emitted = None;
-        while sent {
+        let sent = self.ticks.send(Some(tick)).is_ok();
+        while sent && emitted.is_none() {
             let msgs = &mut self.msgs;
             let msg = self.rt.block_on(async {
                 for _ in 0..MAX_IDLE_POLLS {
@@ -136,15 +139,18 @@ impl ScheduleRunner {
                     command,
                     step,
                     phase,
-                }) if s == seq => {
-                    emitted = Some((command, step, phase));
-                    break;
-                }
+                    fresh,
+                }) if s == seq => emitted = Some((command, step, phase, fresh)),
                 Some(Msg::Emit { .. }) => {}
                 None => break,
             }
         }
-        let (command, step, phase) = emitted.unwrap_or_else(|| {
+        let fallback_fresh = self
+            .trace
+            .ticks
+            .last()
+            .is_none_or(|t| t.phase != Phase::Fallback);
+        let (command, step, phase, fresh) = emitted.unwrap_or_else(|| {
             if !self.finished {
                 self.finished = true;
                 self.trace.events.push(TraceEvent::Fault {
@@ -152,9 +158,15 @@ impl ScheduleRunner {
                     what: "the interpreter stopped answering; lane keeping".into(),
                 });
             }
-            (PlannerCommand::KEEP_LANE, None, Phase::Fallback)
+            (
+                PlannerCommand::KEEP_LANE,
+                None,
+                Phase::Fallback,
+                fallback_fresh,
+            )
         });
         self.active = step.clone();
+        self.fresh = fresh;
         self.trace.ticks.push(TickRecord {
             seq,
             step: scene.step,
@@ -163,9 +175,20 @@ impl ScheduleRunner {
             intervention,
             active: step,
             phase,
+            fresh,
             command,
         });
         command
+    }
+
+    /// Whether the last tick's command starts a new planner episode: the
+    /// first tick of a step's holding or own planner, of a new run of a
+    /// repeated step, of a guard's switch, or of the fallback. A planner
+    /// that keeps state across ticks (a lane change in progress) must
+    /// restart when this is true, even if the command equals the previous
+    /// tick's: two consecutive `change_right` runs are two changes.
+    pub fn fresh_command(&self) -> bool {
+        self.fresh
     }
 
     /// The trace so far.

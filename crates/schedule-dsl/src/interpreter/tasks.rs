@@ -37,6 +37,7 @@ pub(crate) enum Msg {
         command: PlannerCommand,
         step: Option<String>,
         phase: Phase,
+        fresh: bool,
     },
 }
 
@@ -157,12 +158,12 @@ impl Io {
                 return false;
             }
             let t = self.ticks.borrow_and_update().clone();
-            if let Some(t) = t {
-                if t.seq > self.current.seq {
-                    self.current = t;
-                    self.transitions = 0;
-                    return true;
-                }
+            if let Some(t) = t
+                && t.seq > self.current.seq
+            {
+                self.current = t;
+                self.transitions = 0;
+                return true;
             }
         }
     }
@@ -192,6 +193,7 @@ impl Io {
             command,
             step: step.map(str::to_string),
             phase,
+            fresh: self.last_owner != Some(owner),
         });
         self.last_owner = Some(owner);
     }
@@ -275,11 +277,11 @@ impl GuardSet {
             if *done {
                 continue;
             }
-            if let Some(f) = trig.observe(&env, tick.scene.time) {
-                if fired.is_none() {
-                    *done = true;
-                    fired = Some((g.clone(), f.values));
-                }
+            if let Some(f) = trig.observe(&env, tick.scene.time)
+                && fired.is_none()
+            {
+                *done = true;
+                fired = Some((g.clone(), f.values));
             }
         }
         fired
@@ -308,7 +310,13 @@ fn next_exit(shared: &Shared, st: &Step, reason: EnterReason) -> Exit {
 fn timeout_exit(shared: &Shared, st: &Step) -> Exit {
     match &st.timeout.then {
         OnTimeout::Abort => Exit::Abort(format!("step `{}` timed out", st.id)),
-        OnTimeout::Skip => next_exit(shared, st, EnterReason::Skip { from: st.id.clone() }),
+        OnTimeout::Skip => next_exit(
+            shared,
+            st,
+            EnterReason::Skip {
+                from: st.id.clone(),
+            },
+        ),
         OnTimeout::Goto { step } => match shared.index.get(step) {
             Some(&j) => Exit::To(
                 j,
@@ -316,7 +324,10 @@ fn timeout_exit(shared: &Shared, st: &Step) -> Exit {
                     from: st.id.clone(),
                 },
             ),
-            None => Exit::Abort(format!("step `{}` times out to unknown step `{step}`", st.id)),
+            None => Exit::Abort(format!(
+                "step `{}` times out to unknown step `{step}`",
+                st.id
+            )),
         },
     }
 }
@@ -372,7 +383,13 @@ pub(crate) async fn run_step(
                     reason: LoopEnd::UntilHolds,
                     values: env.explain(&rep.until),
                 });
-                let exit = next_exit(&shared, st, EnterReason::Next { from: st.id.clone() });
+                let exit = next_exit(
+                    &shared,
+                    st,
+                    EnterReason::Next {
+                        from: st.id.clone(),
+                    },
+                );
                 return (io, guards, exit);
             }
         }
@@ -501,7 +518,13 @@ pub(crate) async fn run_step(
                 values: Vec::new(),
             });
         }
-        let exit = next_exit(&shared, st, EnterReason::Next { from: st.id.clone() });
+        let exit = next_exit(
+            &shared,
+            st,
+            EnterReason::Next {
+                from: st.id.clone(),
+            },
+        );
         return (io, guards, exit);
     }
 }

@@ -117,22 +117,28 @@ pub fn lex(src: &str) -> Result<Vec<Token>, Diagnostic> {
             }
             continue;
         }
-        let after_number = matches!(out.last(), Some(Token { tok: Tok::Num(..), .. }));
-        if after_number {
-            if let Some((text, unit)) = UNITS.iter().find(|(text, _)| {
+        let after_number = matches!(
+            out.last(),
+            Some(Token {
+                tok: Tok::Num(..),
+                ..
+            })
+        );
+        if after_number
+            && let Some((text, unit)) = UNITS.iter().find(|(text, _)| {
                 src[i..].starts_with(text)
                     && !src[i + text.len()..]
                         .chars()
                         .next()
                         .is_some_and(is_ident_char)
-            }) {
-                i += text.len();
-                out.push(Token {
-                    tok: Tok::Unit(*unit),
-                    span: Span::new(start, i),
-                });
-                continue;
-            }
+            })
+        {
+            i += text.len();
+            out.push(Token {
+                tok: Tok::Unit(*unit),
+                span: Span::new(start, i),
+            });
+            continue;
         }
         let simple = match c {
             '(' => Some(Tok::LParen),
@@ -176,7 +182,8 @@ pub fn lex(src: &str) -> Result<Vec<Token>, Diagnostic> {
             });
             continue;
         }
-        if c.is_ascii_digit() || (c == '-' && src[i + 1..].starts_with(|d: char| d.is_ascii_digit()))
+        if c.is_ascii_digit()
+            || (c == '-' && src[i + 1..].starts_with(|d: char| d.is_ascii_digit()))
         {
             i = lex_number(src, i);
             let text = &src[start..i];

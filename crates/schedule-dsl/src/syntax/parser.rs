@@ -528,7 +528,8 @@ impl Parser {
                         &format!("its parameters are {}", names.join(", ")),
                     ));
                 };
-                if nums.iter().any(|(n, _)| *n == pname) || (pname == "stop_at" && stop_at.is_some())
+                if nums.iter().any(|(n, _)| *n == pname)
+                    || (pname == "stop_at" && stop_at.is_some())
                 {
                     return Err(self.err_at(
                         Code::Syntax,
@@ -732,7 +733,10 @@ impl Parser {
                     other => Err(p.err_at(
                         Code::Syntax,
                         t.span,
-                        format!("expected a comparison (<, <=, >, >=), found {}", other.describe()),
+                        format!(
+                            "expected a comparison (<, <=, >, >=), found {}",
+                            other.describe()
+                        ),
                         "a comparison reads like `speed > 20 m/s`",
                     )),
                 }

@@ -1,0 +1,1149 @@
+//! The seeded procedural scenario generator.
+//!
+//! Each scenario comes from a [`Recipe`]: its index, its seed and a
+//! [`Template`], the situation it is built around. From the seed the
+//! generator draws the road (2–5 lanes of 3.0–3.75 m, straight or curved
+//! along clothoid-entered arcs, a 30–120 km/h limit), the traffic density,
+//! the start lanes and the special vehicles of the template (a slow leader,
+//! a truck ahead, a truck beside the ego, a fast follower, a dense platoon in
+//! a neighbour lane, points of interest on the rightmost lane 120–250 m
+//! ahead), fills the lanes with ordinary traffic and pre-simulates all of it
+//! with [`super::traffic`] for the scenario's duration. The recordings are
+//! stored at 0.1 s with `LogThenIdm` policies, so agents drive on under IDM
+//! after the log.
+//!
+//! **Experts.** In every start lane an IDM ego (a *ghost* of the traffic
+//! model) drives the lane in the same simulation, and the traffic reacts to
+//! it as it would to the ego of a real log; its rear-axle trajectory is the
+//! lane's expert (see [`super::start`] for where each is stored). Ghosts are
+//! not agents, so a start lane other than the pair's is free where its ghost
+//! drives.
+//!
+//! **Checks.** An attempt is rejected, and the next attempt (a new random
+//! stream from the same seed) tried, when any two boxes of the log (agents
+//! and experts) overlap at any step, an expert brakes harder than
+//! [`EXPERT_MAX_BRAKE`], a start region is not clear, or the template's
+//! situation is not found by [`super::situations::evaluate`] at its lane.
+//!
+//! **Stored values** are rounded to 3 decimals; driver parameters and
+//! initial states are rounded before simulating. Metadata holds the
+//! generator name and version, seed, attempt, template, `tags` (density,
+//! road shape, lane count, situations present), the road parameters, the
+//! start lanes and their situations, and the other lanes' experts.
+
+use super::DatasetError;
+use super::road::{CurvatureProfile, round3};
+use super::situations::{self, StartFacts};
+use super::start::{
+    META_ALT_EXPERTS, META_EGO_LANE, META_START_LANES, blocking_agent, start_lanes,
+};
+use super::traffic::{Driver, Road, Sample, TrafficLog, TrafficSim, Vehicle};
+use point_sim::idm::IdmParams;
+use point_sim::lane_graph::road_from_reference;
+use point_sim::polyline::Polyline;
+use point_sim::scenario::FORMAT_VERSION;
+use point_sim::{
+    AgentKind, AgentPolicy, AgentSpec, AgentState, EgoSpec, EgoState, OrientedBox, PointOfInterest,
+    Pose, Recording, Scenario, VehicleParams,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+/// Version of the generator; bump it whenever its output changes.
+pub const GENERATOR_VERSION: u32 = 1;
+/// Generator name stored in the metadata.
+pub const GENERATOR_NAME: &str = "point-bench dataset::generator";
+/// Seed of the whole dataset; recipe seeds derive from it.
+pub const DATASET_SEED: u64 = 0x504f_494e_5421;
+/// Number of scenarios in the dataset.
+pub const SCENARIO_COUNT: usize = 150;
+/// Attempts per recipe before giving up.
+pub const MAX_ATTEMPTS: u32 = 80;
+/// Rear-axle arc length of the ego's start along the reference line (m).
+pub const START_S: f64 = 140.0;
+/// Ordinary traffic is placed up to this far ahead of the start (m).
+pub const TRAFFIC_AHEAD: f64 = 260.0;
+/// Hardest braking an expert may need (m/s², positive).
+pub const EXPERT_MAX_BRAKE: f64 = 5.0;
+/// Short scenario duration (s).
+pub const SHORT_DURATION: f64 = 20.0;
+/// Long scenario duration, for pairs that need it (s).
+pub const LONG_DURATION: f64 = 30.0;
+
+/// The situation a scenario is built around.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Template {
+    /// Ordinary traffic only.
+    Plain,
+    /// A slow vehicle ahead in a start lane with a lane to its left.
+    SlowLeader,
+    /// A slow truck ahead in a start lane with a lane to its left.
+    TruckLeader,
+    /// A truck beside the start position in a neighbour lane.
+    TruckAdjacent,
+    /// A faster car close behind in a start lane with a lane to its right.
+    FastFollower,
+    /// A dense platoon in a lane next to start lanes.
+    DenseLane,
+    /// Points of interest on the rightmost lane ahead; 30 s long.
+    Poi,
+}
+
+impl Template {
+    /// The name stored in the metadata.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Template::Plain => "plain",
+            Template::SlowLeader => "slow_leader",
+            Template::TruckLeader => "truck_leader",
+            Template::TruckAdjacent => "truck_adjacent",
+            Template::FastFollower => "fast_follower",
+            Template::DenseLane => "dense_lane",
+            Template::Poi => "poi",
+        }
+    }
+}
+
+/// Traffic density.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Density {
+    /// About 7 vehicles per km and lane.
+    Low,
+    /// About 14 vehicles per km and lane.
+    Medium,
+    /// About 25 vehicles per km and lane.
+    High,
+}
+
+impl Density {
+    /// All densities.
+    pub const ALL: [Density; 3] = [Density::Low, Density::Medium, Density::High];
+
+    /// The tag name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Density::Low => "low",
+            Density::Medium => "medium",
+            Density::High => "high",
+        }
+    }
+
+    /// Mean vehicles per km and lane.
+    pub fn per_km(self) -> f64 {
+        match self {
+            Density::Low => 7.0,
+            Density::Medium => 14.0,
+            Density::High => 25.0,
+        }
+    }
+}
+
+/// What a scenario is generated from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recipe {
+    /// Position in the dataset (0-based).
+    pub index: usize,
+    /// Scenario name, `S0001`, ....
+    pub name: String,
+    /// Seed (below 2⁵³, so JSON readers keep it exact).
+    pub seed: u64,
+    /// The situation it is built around.
+    pub template: Template,
+    /// Traffic density.
+    pub density: Density,
+}
+
+/// SplitMix64, for deriving seeds.
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The template pattern, repeated: per 15 scenarios 3 POI, 3 slow leader,
+/// 2 truck leader, 2 fast follower, 2 dense lane, 2 truck beside, 1 plain.
+const PATTERN: [Template; 15] = [
+    Template::Poi,
+    Template::SlowLeader,
+    Template::TruckLeader,
+    Template::FastFollower,
+    Template::Plain,
+    Template::Poi,
+    Template::DenseLane,
+    Template::SlowLeader,
+    Template::TruckAdjacent,
+    Template::TruckLeader,
+    Template::Poi,
+    Template::FastFollower,
+    Template::SlowLeader,
+    Template::DenseLane,
+    Template::TruckAdjacent,
+];
+
+/// The dataset's recipes: [`SCENARIO_COUNT`] of them, templates from a
+/// fixed pattern, densities rotating so every template meets every density.
+pub fn recipes() -> Vec<Recipe> {
+    (0..SCENARIO_COUNT)
+        .map(|index| Recipe {
+            index,
+            name: format!("S{:04}", index + 1),
+            seed: splitmix64(DATASET_SEED ^ index as u64) & ((1u64 << 53) - 1),
+            template: PATTERN[index % PATTERN.len()],
+            density: Density::ALL[(index + index / PATTERN.len()) % 3],
+        })
+        .collect()
+}
+
+/// Generates the recipe's scenario, trying attempts until one passes the
+/// checks.
+pub fn generate(recipe: &Recipe) -> Result<Scenario, DatasetError> {
+    let mut last = String::new();
+    for attempt in 0..MAX_ATTEMPTS {
+        match generate_attempt(recipe, attempt) {
+            Ok(s) => return Ok(s),
+            Err(why) => last = format!("attempt {attempt}: {why}"),
+        }
+    }
+    Err(DatasetError::Generation {
+        scenario: recipe.name.clone(),
+        seed: recipe.seed,
+        message: format!("no attempt passed the checks; last {last}"),
+    })
+}
+
+/// The role of a lane in a scenario's layout.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Role {
+    Free,
+    SlowLeader,
+    TruckLeader,
+    FastFollower,
+    /// Holds the dense platoon; not a start lane.
+    Dense,
+    /// Holds the truck beside the start; not a start lane.
+    TruckBeside,
+}
+
+struct Layout {
+    lanes: usize,
+    width: f64,
+    limit_kmh: u32,
+    limit: f64,
+    duration: f64,
+    ego_speed: f64,
+    curvature: CurvatureProfile,
+    length: f64,
+    roles: Vec<Role>,
+    /// A second slow car ahead of the truck leader.
+    truck_convoy: bool,
+    /// Points of interest: name and distance ahead of the ego's centre
+    /// along the rightmost lane (m).
+    pois: Vec<(&'static str, f64)>,
+    default_lane: usize,
+}
+
+/// A vehicle being placed, before ids are assigned.
+struct Placed {
+    vehicle: Vehicle,
+    /// Speed and desired speed were chosen deliberately; not adjusted.
+    fixed_speed: bool,
+}
+
+fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    round3(rng.random_range(lo..hi))
+}
+
+fn weighted(rng: &mut ChaCha8Rng, options: &[(usize, f64)]) -> usize {
+    let total: f64 = options.iter().map(|o| o.1).sum();
+    let mut x = rng.random_range(0.0..total);
+    for &(v, w) in options {
+        if x < w {
+            return v;
+        }
+        x -= w;
+    }
+    options[options.len() - 1].0
+}
+
+fn pick(rng: &mut ChaCha8Rng, choices: &[usize]) -> Option<usize> {
+    if choices.is_empty() {
+        None
+    } else {
+        Some(choices[rng.random_range(0..choices.len())])
+    }
+}
+
+fn curved_profile(rng: &mut ChaCha8Rng, length: f64, limit: f64) -> CurvatureProfile {
+    // Lateral acceleration at the limit stays under 1.5 m/s².
+    let r_min = (limit * limit / 1.5).max(150.0);
+    let mut knots = vec![(0.0, 0.0)];
+    let mut s = uniform(rng, 40.0, 160.0);
+    knots.push((s, 0.0));
+    let mut sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    while s < length {
+        let radius = uniform(rng, r_min, 3.5 * r_min);
+        let kappa = sign / radius;
+        let ramp = uniform(rng, 40.0, 120.0);
+        // At most 0.7 rad of heading change per curve.
+        let arc = uniform(rng, 50.0, 250.0).min((0.7 * radius - ramp).max(20.0));
+        knots.push((s + ramp, kappa));
+        knots.push((s + ramp + arc, kappa));
+        s += 2.0 * ramp + arc;
+        knots.push((s, 0.0));
+        s += uniform(rng, 0.0, 150.0);
+        knots.push((s, 0.0));
+        sign = -sign;
+    }
+    CurvatureProfile::new(knots)
+}
+
+fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
+    let t = recipe.template;
+    let lanes = match t {
+        Template::TruckAdjacent => weighted(rng, &[(4, 0.65), (5, 0.35)]),
+        _ => weighted(rng, &[(2, 0.25), (3, 0.35), (4, 0.25), (5, 0.15)]),
+    };
+    let width = round3(3.0 + 0.05 * rng.random_range(0..=15) as f64);
+    let (lo, hi) = match lanes {
+        2 => (3, 8),
+        3 => (5, 11),
+        _ => (7, 12),
+    };
+    let limit_kmh = 10 * rng.random_range(lo..=hi) as u32;
+    let limit = round3(limit_kmh as f64 / 3.6);
+    let long = match t {
+        Template::Poi => true,
+        Template::SlowLeader | Template::TruckLeader => rng.random_bool(0.3),
+        Template::Plain => lanes >= 4 && rng.random_bool(0.6),
+        _ => false,
+    };
+    let duration = if long { LONG_DURATION } else { SHORT_DURATION };
+    let ego_speed = round3(limit * rng.random_range(0.6..0.9));
+    let length = (START_S + TRAFFIC_AHEAD + 1.2 * limit * duration + 80.0).ceil();
+    let curvature = if rng.random_bool(0.5) {
+        curved_profile(rng, length, limit)
+    } else {
+        CurvatureProfile::straight()
+    };
+    let mut roles = vec![Role::Free; lanes];
+    let mut truck_convoy = false;
+    let mut pois = Vec::new();
+    let free = |roles: &[Role], ok: &dyn Fn(usize) -> bool| -> Vec<usize> {
+        (0..roles.len())
+            .filter(|&l| roles[l] == Role::Free && ok(l))
+            .collect()
+    };
+    let mut primary: Option<usize> = None;
+    match t {
+        Template::Plain => {}
+        Template::SlowLeader => {
+            primary = pick(rng, &free(&roles, &|l| l + 1 < lanes));
+            if let Some(l) = primary {
+                roles[l] = Role::SlowLeader;
+            }
+        }
+        Template::TruckLeader => {
+            primary = pick(rng, &free(&roles, &|l| l + 1 < lanes));
+            if let Some(l) = primary {
+                roles[l] = Role::TruckLeader;
+                truck_convoy = duration > SHORT_DURATION && rng.random_bool(0.5);
+            }
+        }
+        Template::FastFollower => {
+            primary = pick(rng, &free(&roles, &|l| l >= 1));
+            if let Some(l) = primary {
+                roles[l] = Role::FastFollower;
+            }
+        }
+        Template::TruckAdjacent => {
+            // The truck is in lane t; the ego starts beside it. Moving left
+            // away from a truck on the right is the common case.
+            let t_lane = if lanes == 4 {
+                weighted(rng, &[(1, 0.7), (2, 0.3)])
+            } else {
+                weighted(rng, &[(1, 0.3), (2, 0.5), (3, 0.2)])
+            };
+            roles[t_lane] = Role::TruckBeside;
+            primary = Some(if t_lane + 2 < lanes {
+                t_lane + 1
+            } else {
+                t_lane - 1
+            });
+        }
+        Template::DenseLane => {
+            let d = rng.random_range(0..lanes);
+            roles[d] = Role::Dense;
+            primary = Some(if d + 1 < lanes && (d == 0 || rng.random_bool(0.5)) {
+                d + 1
+            } else {
+                d - 1
+            });
+        }
+        Template::Poi => {
+            let names = super::instructions::POI_NAMES;
+            let k = recipe.index / PATTERN.len() * 3 + recipe.index % PATTERN.len() / 5;
+            let first = uniform(rng, 120.0, 190.0);
+            let second = round3(first + rng.random_range(40.0..60.0));
+            pois.push((names[(2 * k) % names.len()], first));
+            pois.push((names[(2 * k + 1) % names.len()], second));
+        }
+    }
+    // Secondary situations in other lanes, sometimes: for POI scenarios
+    // mostly a leader near the right (overtake, then pull over) and
+    // sometimes a truck beside the start.
+    let secondary: Vec<usize> = if t == Template::Poi {
+        let mut v = Vec::new();
+        if rng.random_bool(0.85) {
+            v.push(weighted(rng, &[(0, 0.5), (1, 0.5)]));
+        }
+        if rng.random_bool(0.5) {
+            v.push(3);
+        }
+        v
+    } else if rng.random_bool(0.4) {
+        vec![weighted(rng, &[(0, 0.4), (1, 0.35), (2, 0.15), (3, 0.1)])]
+    } else {
+        Vec::new()
+    };
+    for kind in secondary {
+        let near_right = |l: usize| t != Template::Poi || l <= 1;
+        match kind {
+            0 | 1 => {
+                let ok = |l: usize| l + 1 < lanes && near_right(l);
+                if let Some(l) = pick(rng, &free(&roles, &ok)) {
+                    roles[l] = if kind == 0 {
+                        Role::SlowLeader
+                    } else {
+                        Role::TruckLeader
+                    };
+                }
+            }
+            2 => {
+                if let Some(l) = pick(rng, &free(&roles, &|l| l >= 1)) {
+                    roles[l] = Role::FastFollower;
+                }
+            }
+            _ => {
+                // A truck beside the start, with start lanes beside it and
+                // a lane to the right of the one to its right.
+                let ok = |l: usize| {
+                    l >= 2
+                        && !matches!(roles[l - 1], Role::Dense | Role::TruckBeside)
+                        && (l + 1 >= lanes
+                            || !matches!(roles[l + 1], Role::Dense | Role::TruckBeside))
+                };
+                if let Some(l) = pick(rng, &free(&roles, &ok)) {
+                    roles[l] = Role::TruckBeside;
+                }
+            }
+        }
+    }
+    let starts: Vec<usize> = (0..lanes)
+        .filter(|&l| !matches!(roles[l], Role::Dense | Role::TruckBeside))
+        .collect();
+    let default_lane = match primary {
+        Some(l) if starts.contains(&l) => l,
+        _ if t == Template::Poi => *starts.last().expect("a start lane exists"),
+        _ => starts[rng.random_range(0..starts.len())],
+    };
+    Layout {
+        lanes,
+        width,
+        limit_kmh,
+        limit,
+        duration,
+        ego_speed,
+        curvature,
+        length,
+        roles,
+        truck_convoy,
+        pois,
+        default_lane,
+    }
+}
+
+/// The ego's box relative to its rear axle: (rear overhang, front reach).
+fn ego_extent() -> (f64, f64) {
+    let p = VehicleParams::PACIFICA;
+    (
+        p.length / 2.0 - p.rear_axle_to_center,
+        p.length / 2.0 + p.rear_axle_to_center,
+    )
+}
+
+fn truck_driver(v0: f64) -> Driver {
+    Driver {
+        headway: 1.8,
+        min_gap: 3.0,
+        max_accel: 0.7,
+        comfortable_decel: 1.5,
+        may_change_lanes: false,
+        lane_change_time: 6.0,
+        ..Driver::car(v0)
+    }
+}
+
+fn round_driver(d: Driver) -> Driver {
+    Driver {
+        desired_speed: round3(d.desired_speed),
+        headway: round3(d.headway),
+        min_gap: round3(d.min_gap),
+        max_accel: round3(d.max_accel),
+        comfortable_decel: round3(d.comfortable_decel),
+        politeness: round3(d.politeness),
+        change_threshold: round3(d.change_threshold),
+        safe_decel: round3(d.safe_decel),
+        keep_right_bias: round3(d.keep_right_bias),
+        may_change_lanes: d.may_change_lanes,
+        lane_change_time: round3(d.lane_change_time),
+    }
+}
+
+/// The expert's driver: IDM towards the limit.
+fn expert_driver(limit: f64) -> Driver {
+    Driver {
+        desired_speed: limit,
+        headway: 1.5,
+        min_gap: 2.0,
+        max_accel: 1.5,
+        comfortable_decel: 2.0,
+        may_change_lanes: false,
+        ..Driver::car(limit)
+    }
+}
+
+struct Build {
+    road: Road,
+    reference: Polyline,
+    placed: Vec<Placed>,
+    /// Per lane, reference-s intervals ordinary traffic must not overlap.
+    blocked: Vec<Vec<(f64, f64)>>,
+}
+
+impl Build {
+    /// Reference arc length per physical metre on `lane` at the start.
+    fn per_metre(&self, lane: usize) -> f64 {
+        1.0 / (1.0 - self.road.curvature.kappa_at(START_S) * self.road.lane_offset(lane))
+    }
+
+    /// Reference s of a point `dx` physical metres from the ego's rear axle
+    /// along `lane`.
+    fn at(&self, lane: usize, dx: f64) -> f64 {
+        START_S + dx * self.per_metre(lane)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &mut self,
+        kind: AgentKind,
+        length: f64,
+        width: f64,
+        driver: Driver,
+        lane: usize,
+        centre_dx: f64,
+        v: f64,
+        ghost: bool,
+    ) {
+        let s = round3(self.at(lane, centre_dx));
+        let half = 0.5 * length * self.per_metre(lane);
+        self.blocked[lane].push((s - half, s + half));
+        self.placed.push(Placed {
+            vehicle: Vehicle {
+                id: 0,
+                kind,
+                length: round3(length),
+                width: round3(width),
+                driver: round_driver(driver),
+                lane,
+                s,
+                v: round3(v),
+                initial_cooldown: 0.0,
+                ghost,
+            },
+            fixed_speed: true,
+        });
+    }
+}
+
+fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
+    let mut rng = ChaCha8Rng::seed_from_u64(
+        recipe
+            .seed
+            .wrapping_add(u64::from(attempt).wrapping_mul(0x9e37_79b9_7f4a_7c15)),
+    );
+    let lay = layout(recipe, &mut rng);
+    let road = Road {
+        lane_count: lay.lanes,
+        lane_width: lay.width,
+        curvature: lay.curvature.clone(),
+    };
+    let reference = lay.curvature.reference(lay.length);
+    let mut b = Build {
+        road,
+        reference,
+        placed: Vec::new(),
+        blocked: vec![Vec::new(); lay.lanes],
+    };
+    let (rear, front) = ego_extent();
+    let v_e = lay.ego_speed;
+    let limit = lay.limit;
+    let pac = VehicleParams::PACIFICA;
+    let starts: Vec<usize> = (0..lay.lanes)
+        .filter(|&l| !matches!(lay.roles[l], Role::Dense | Role::TruckBeside))
+        .collect();
+    // Ghost egos and their clear regions (with 2 m of margin).
+    for &l in &starts {
+        b.add(
+            AgentKind::Vehicle,
+            pac.length,
+            pac.width,
+            expert_driver(limit),
+            l,
+            pac.rear_axle_to_center,
+            v_e,
+            true,
+        );
+        let (lo, hi) = (b.at(l, -rear - 10.0), b.at(l, front + 17.0));
+        let iv = (lo, hi);
+        b.blocked[l].push(iv);
+    }
+    // Special vehicles.
+    for l in 0..lay.lanes {
+        match lay.roles[l] {
+            Role::Free => {}
+            Role::SlowLeader => {
+                let len = uniform(&mut rng, 4.3, 6.5);
+                let gap = uniform(&mut rng, 40.0, 75.0);
+                let v = round3(
+                    (limit * rng.random_range(0.35..0.6))
+                        .min(v_e - 3.0)
+                        .max(2.5),
+                );
+                let mut d = Driver::car(v);
+                d.may_change_lanes = false;
+                let dx = front + gap + len / 2.0;
+                b.add(
+                    AgentKind::Vehicle,
+                    len,
+                    uniform(&mut rng, 1.9, 2.2),
+                    d,
+                    l,
+                    dx,
+                    v,
+                    false,
+                );
+                let iv = (b.at(l, 0.0), b.at(l, dx + len / 2.0 + 12.0 + 1.5 * v));
+                b.blocked[l].push(iv);
+            }
+            Role::TruckLeader => {
+                let len = uniform(&mut rng, 12.0, 16.5);
+                let gap = uniform(&mut rng, 35.0, 70.0);
+                let upper = (v_e - 2.5).clamp(3.0, 24.0);
+                let v = round3((limit * rng.random_range(0.45..0.7)).clamp(3.0, upper));
+                let dx = front + gap + len / 2.0;
+                b.add(AgentKind::Truck, len, 2.5, truck_driver(v), l, dx, v, false);
+                let mut end = dx + len / 2.0;
+                if lay.truck_convoy {
+                    let len2 = uniform(&mut rng, 4.3, 6.0);
+                    let gap2 = uniform(&mut rng, 50.0, 80.0);
+                    let v2 = round3(v * rng.random_range(0.92..1.0));
+                    let mut d = Driver::car(v2);
+                    d.may_change_lanes = false;
+                    let dx2 = end + gap2 + len2 / 2.0;
+                    b.add(AgentKind::Vehicle, len2, 2.0, d, l, dx2, v2, false);
+                    end = dx2 + len2 / 2.0;
+                }
+                let iv = (b.at(l, 0.0), b.at(l, end + 12.0 + 1.5 * v));
+                b.blocked[l].push(iv);
+            }
+            Role::FastFollower => {
+                let len = uniform(&mut rng, 4.3, 5.0);
+                let gap = uniform(&mut rng, 10.0, 16.0);
+                let v = round3(v_e + rng.random_range(2.5..4.0));
+                let d = Driver {
+                    headway: 0.6,
+                    max_accel: 2.0,
+                    comfortable_decel: 3.0,
+                    may_change_lanes: false,
+                    ..Driver::car(limit * 1.12)
+                };
+                let dx = -rear - gap - len / 2.0;
+                b.add(AgentKind::Vehicle, len, 1.9, d, l, dx, v, false);
+                let iv = (b.at(l, dx - len / 2.0 - 10.0 - 1.5 * v), b.at(l, 0.0));
+                b.blocked[l].push(iv);
+            }
+            Role::TruckBeside => {
+                let len = uniform(&mut rng, 12.0, 16.5);
+                let v = round3(v_e.min(25.0));
+                let v0 = round3((v_e * rng.random_range(0.97..1.03)).min(25.0));
+                let dx = pac.rear_axle_to_center + uniform(&mut rng, -6.0, 6.0);
+                b.add(
+                    AgentKind::Truck,
+                    len,
+                    2.5,
+                    truck_driver(v0),
+                    l,
+                    dx,
+                    v,
+                    false,
+                );
+                let iv = (
+                    b.at(l, dx - len / 2.0 - 10.0 - 1.5 * v),
+                    b.at(l, dx + len / 2.0 + 10.0),
+                );
+                b.blocked[l].push(iv);
+            }
+            Role::Dense => {
+                let v_p = round3((v_e * rng.random_range(0.55..0.8)).min(16.0));
+                let headway = 0.5;
+                let min_gap = 2.0;
+                let ratio: f64 = 1.0 / 1.3;
+                let eq = (min_gap + v_p * headway) / (1.0 - ratio.powi(4)).sqrt();
+                let mut dx = 90.0;
+                let mut first = true;
+                while dx > -60.0 {
+                    let len = uniform(&mut rng, 4.2, 5.0);
+                    let d = Driver {
+                        headway,
+                        min_gap,
+                        max_accel: 1.2,
+                        may_change_lanes: false,
+                        ..Driver::car(if first { v_p } else { v_p * 1.3 })
+                    };
+                    b.add(AgentKind::Vehicle, len, 1.9, d, l, dx, v_p, false);
+                    first = false;
+                    dx -= len + eq + uniform(&mut rng, -1.0, 2.0);
+                }
+                let iv = (b.at(l, -80.0), b.at(l, 110.0));
+                b.blocked[l].push(iv);
+            }
+        }
+    }
+    // Ordinary traffic.
+    let spacing_mean = 1000.0 / recipe.density.per_km();
+    for l in 0..lay.lanes {
+        let flow =
+            (limit * rng.random_range(0.75..0.95) + limit * 0.03 * l as f64).min(1.02 * limit);
+        let mut blocked = b.blocked[l].clone();
+        blocked.sort_by(|a, c| a.0.total_cmp(&c.0));
+        let mut s = 15.0 + rng.random_range(0.0..spacing_mean.min(60.0));
+        let end = START_S + TRAFFIC_AHEAD;
+        while s < end {
+            let truck_p = if l == 0 || (l == 1 && lay.lanes >= 3) {
+                if lay.limit_kmh >= 60 { 0.12 } else { 0.04 }
+            } else {
+                0.0
+            };
+            let is_truck = rng.random_bool(truck_p);
+            let (kind, len, wid) = if is_truck {
+                (AgentKind::Truck, uniform(&mut rng, 12.0, 16.5), 2.5)
+            } else if rng.random_bool(0.1) {
+                (
+                    AgentKind::Vehicle,
+                    uniform(&mut rng, 5.2, 6.0),
+                    uniform(&mut rng, 2.0, 2.1),
+                )
+            } else {
+                (
+                    AgentKind::Vehicle,
+                    uniform(&mut rng, 4.2, 5.0),
+                    uniform(&mut rng, 1.75, 2.0),
+                )
+            };
+            let driver = if is_truck {
+                truck_driver(flow.min(25.0) * rng.random_range(0.85..0.95))
+            } else {
+                Driver {
+                    desired_speed: (flow * rng.random_range(0.95..1.08)).min(1.08 * limit),
+                    headway: rng.random_range(1.2..1.7),
+                    min_gap: rng.random_range(1.5..2.5),
+                    max_accel: rng.random_range(1.0..1.8),
+                    comfortable_decel: rng.random_range(1.6..2.4),
+                    politeness: rng.random_range(0.1..0.5),
+                    change_threshold: rng.random_range(0.15..0.35),
+                    keep_right_bias: rng.random_range(0.05..0.2),
+                    lane_change_time: rng.random_range(3.5..5.0),
+                    ..Driver::car(flow)
+                }
+            };
+            let min_spacing = len + 2.0 + 1.0 * flow;
+            // Uniform around the density's mean spacing (no transcendental
+            // functions, so placement is exact on every machine).
+            let spacing =
+                min_spacing + rng.random_range(0.0..2.0) * (spacing_mean - min_spacing).max(4.0);
+            let half = 0.5 * len;
+            let margin = 2.0 + 0.6 * flow;
+            let conflict = blocked
+                .iter()
+                .find(|&&(a, c)| s + half + margin > a && s - half - margin < c)
+                .copied();
+            match conflict {
+                Some((_, c)) => {
+                    s = c + half + margin + 0.5;
+                }
+                None => {
+                    let cooldown = uniform(&mut rng, 0.0, 3.0);
+                    b.placed.push(Placed {
+                        vehicle: Vehicle {
+                            id: 0,
+                            kind,
+                            length: round3(len),
+                            width: round3(wid),
+                            driver: round_driver(driver),
+                            lane: l,
+                            s: round3(s),
+                            v: 0.0,
+                            initial_cooldown: cooldown,
+                            ghost: false,
+                        },
+                        fixed_speed: false,
+                    });
+                    blocked.push((s - half, s + half));
+                    blocked.sort_by(|a, c| a.0.total_cmp(&c.0));
+                    s += spacing;
+                }
+            }
+        }
+    }
+    // Initial speeds of ordinary traffic, front to back in each lane.
+    for l in 0..lay.lanes {
+        let mut idx: Vec<usize> = (0..b.placed.len())
+            .filter(|&i| b.placed[i].vehicle.lane == l)
+            .collect();
+        idx.sort_by(|&x, &y| b.placed[y].vehicle.s.total_cmp(&b.placed[x].vehicle.s));
+        // The leader's rear reference s and speed.
+        let mut leader: Option<(f64, f64)> = None;
+        for i in idx {
+            let veh = b.placed[i].vehicle;
+            if !b.placed[i].fixed_speed {
+                let d = &veh.driver;
+                let mut v = d.desired_speed * 0.97;
+                if let Some((lead_rear, lead_v)) = leader {
+                    let gap = (lead_rear - (veh.s + veh.length / 2.0)) / b.per_metre(l);
+                    let room = (gap - d.min_gap).max(0.0);
+                    v = v
+                        .min(room / d.headway)
+                        .min(lead_v + (room - lead_v * d.headway).max(0.0) / 3.0);
+                }
+                b.placed[i].vehicle.v = round3(v.max(0.0));
+            }
+            let veh = b.placed[i].vehicle;
+            leader = Some((veh.s - veh.length / 2.0 * b.per_metre(l), veh.v));
+        }
+    }
+    // Ids: agents by lane and position; ghosts after them.
+    b.placed.sort_by(|x, y| {
+        let (a, c) = (&x.vehicle, &y.vehicle);
+        (a.ghost, a.lane)
+            .cmp(&(c.ghost, c.lane))
+            .then(a.s.total_cmp(&c.s))
+    });
+    let vehicles: Vec<Vehicle> = b
+        .placed
+        .iter()
+        .enumerate()
+        .map(|(k, p)| Vehicle {
+            id: k as u32 + 1,
+            ..p.vehicle
+        })
+        .collect();
+    let steps = (lay.duration / point_sim::DT).round() as u32;
+    let log = TrafficSim::run(b.road.clone(), vehicles, steps);
+    // World states, rounded.
+    let world: Vec<Vec<AgentState>> = log
+        .samples
+        .iter()
+        .map(|samples| samples.iter().map(|s| to_world(&b.reference, s)).collect())
+        .collect();
+    // Experts: ghost box centres to rear axles.
+    let mut experts: BTreeMap<usize, Vec<AgentState>> = BTreeMap::new();
+    for (i, v) in log.vehicles.iter().enumerate() {
+        if !v.ghost {
+            continue;
+        }
+        if let Some(k) = log.samples[i]
+            .iter()
+            .position(|s| s.accel < -EXPERT_MAX_BRAKE)
+        {
+            return Err(format!("expert in lane {} brakes at step {k}", v.lane));
+        }
+        let states: Vec<AgentState> = world[i]
+            .iter()
+            .map(|st| {
+                let p = st.pose.advanced(-pac.rear_axle_to_center);
+                AgentState {
+                    pose: Pose::new(round3(p.x), round3(p.y), st.pose.heading),
+                    v: st.v,
+                }
+            })
+            .collect();
+        experts.insert(v.lane, states);
+    }
+    if let Some(msg) = first_overlap(&log, &world, &experts) {
+        return Err(msg);
+    }
+    if let Some((i, _)) = log
+        .samples
+        .iter()
+        .enumerate()
+        .find(|(_, s)| s.last().is_some_and(|x| x.s > lay.length - 20.0))
+    {
+        return Err(format!("vehicle {} reaches the end of the road", i + 1));
+    }
+    let scenario = assemble(recipe, attempt, &lay, &b, &log, world, experts)?;
+    check_situations(recipe, &lay, scenario)
+}
+
+fn to_world(reference: &Polyline, s: &Sample) -> AgentState {
+    let p = reference.frenet_to_world(s.s, s.d);
+    let heading = reference.heading_at(s.s) + s.d_rate.atan2(s.v.max(0.5));
+    let speed = s.v.hypot(s.d_rate);
+    AgentState {
+        pose: Pose::new(round3(p.x), round3(p.y), round3(heading)),
+        v: round3(speed),
+    }
+}
+
+/// The first step at which two boxes (agents and experts, as stored)
+/// overlap, described.
+fn first_overlap(
+    log: &TrafficLog,
+    world: &[Vec<AgentState>],
+    experts: &BTreeMap<usize, Vec<AgentState>>,
+) -> Option<String> {
+    let pac = VehicleParams::PACIFICA;
+    let steps = world.first().map_or(0, Vec::len);
+    for k in 0..steps {
+        let mut boxes: Vec<(String, OrientedBox)> = Vec::new();
+        for (i, v) in log.vehicles.iter().enumerate() {
+            if v.ghost {
+                continue;
+            }
+            boxes.push((
+                format!("agent {}", v.id),
+                OrientedBox::new(world[i][k].pose, v.length, v.width),
+            ));
+        }
+        for (lane, e) in experts {
+            let centre = e[k].pose.advanced(pac.rear_axle_to_center);
+            boxes.push((
+                format!("expert of lane {lane}"),
+                OrientedBox::new(centre, pac.length, pac.width),
+            ));
+        }
+        for a in 0..boxes.len() {
+            for c in (a + 1)..boxes.len() {
+                if boxes[a].1.intersects(&boxes[c].1) {
+                    return Some(format!(
+                        "{} and {} collide at step {k}",
+                        boxes[a].0, boxes[c].0
+                    ));
+                }
+            }
+        }
+    }
+    None
+}
+
+fn idm_of(d: &Driver) -> IdmParams {
+    IdmParams {
+        target_speed: Some(d.desired_speed),
+        min_gap: d.min_gap,
+        headway: d.headway,
+        max_accel: d.max_accel,
+        comfortable_decel: d.comfortable_decel,
+        exponent: 4.0,
+    }
+}
+
+fn states_json(states: &[AgentState]) -> Value {
+    serde_json::to_value(states).expect("states serialize")
+}
+
+fn assemble(
+    recipe: &Recipe,
+    attempt: u32,
+    lay: &Layout,
+    b: &Build,
+    log: &TrafficLog,
+    world: Vec<Vec<AgentState>>,
+    experts: BTreeMap<usize, Vec<AgentState>>,
+) -> Result<Scenario, String> {
+    let mut map = road_from_reference(&b.reference, lay.lanes, lay.width, lay.limit);
+    for lane in &mut map.lanes {
+        let pts = lane
+            .centerline
+            .points()
+            .iter()
+            .map(|p| point_sim::Vec2::new(round3(p.x), round3(p.y)))
+            .collect();
+        lane.centerline = Polyline::new(pts).map_err(|e| format!("rounded centerline: {e}"))?;
+    }
+    let agents: Vec<AgentSpec> = log
+        .vehicles
+        .iter()
+        .zip(world)
+        .filter(|(v, _)| !v.ghost)
+        .map(|(v, states)| AgentSpec {
+            id: v.id,
+            kind: v.kind,
+            length: v.length,
+            width: v.width,
+            policy: AgentPolicy::LogThenIdm,
+            idm: Some(idm_of(&v.driver)),
+            recording: Recording {
+                start_step: 0,
+                states,
+            },
+        })
+        .collect();
+    let default = lay.default_lane;
+    let expert = experts
+        .get(&default)
+        .cloned()
+        .ok_or_else(|| "no expert for the default lane".to_string())?;
+    let first = expert[0];
+    let centre = START_S + VehicleParams::PACIFICA.rear_axle_to_center;
+    let pois = lay
+        .pois
+        .iter()
+        .map(|(name, ahead)| PointOfInterest {
+            name: (*name).to_string(),
+            lane: point_sim::LaneId(0),
+            s: round3(centre + ahead),
+        })
+        .collect();
+    let starts: Vec<usize> = experts.keys().copied().collect();
+    let mut alt: BTreeMap<String, Value> = BTreeMap::new();
+    for (lane, states) in &experts {
+        if *lane != default {
+            alt.insert(lane.to_string(), states_json(states));
+        }
+    }
+    let mut metadata: BTreeMap<String, Value> = BTreeMap::new();
+    metadata.insert(
+        META_ALT_EXPERTS.into(),
+        serde_json::to_value(alt).expect("json"),
+    );
+    metadata.insert("attempt".into(), json!(attempt));
+    metadata.insert(META_EGO_LANE.into(), json!(default));
+    metadata.insert("ego_speed".into(), json!(lay.ego_speed));
+    metadata.insert("generator".into(), json!(GENERATOR_NAME));
+    metadata.insert("generator_version".into(), json!(GENERATOR_VERSION));
+    metadata.insert("lane_width".into(), json!(lay.width));
+    let radius = lay.curvature.min_radius();
+    metadata.insert(
+        "min_radius_m".into(),
+        if radius.is_finite() {
+            json!(radius.round())
+        } else {
+            Value::Null
+        },
+    );
+    metadata.insert("seed".into(), json!(recipe.seed));
+    metadata.insert("speed_limit_kmh".into(), json!(lay.limit_kmh));
+    metadata.insert(META_START_LANES.into(), json!(starts));
+    metadata.insert("start_s".into(), json!(START_S));
+    metadata.insert("template".into(), json!(recipe.template.as_str()));
+    let scenario = Scenario {
+        version: FORMAT_VERSION,
+        name: recipe.name.clone(),
+        map,
+        ego: EgoSpec {
+            initial: EgoState::at(first.pose, first.v),
+            vehicle: VehicleParams::PACIFICA,
+        },
+        agents,
+        expert: Some(expert),
+        route: vec![],
+        duration: lay.duration,
+        pois,
+        metadata,
+    };
+    Ok(scenario)
+}
+
+/// Evaluates every start lane, checks the clear regions and the template's
+/// situation, and completes the metadata.
+fn check_situations(
+    recipe: &Recipe,
+    lay: &Layout,
+    mut scenario: Scenario,
+) -> Result<Scenario, String> {
+    let lanes = start_lanes(&scenario).map_err(|e| e.to_string())?;
+    let mut facts: Vec<StartFacts> = Vec::new();
+    for &l in &lanes {
+        if let Some(id) = blocking_agent(&scenario, l).map_err(|e| e.to_string())? {
+            return Err(format!("agent {id} blocks the start region of lane {l}"));
+        }
+        facts.push(situations::evaluate(&scenario, l).map_err(|e| e.to_string())?);
+    }
+    let at = |l: usize| facts.iter().find(|f| f.lane == l);
+    // Every special role must show up as the situation it was made for.
+    for (l, role) in lay.roles.iter().enumerate() {
+        let ok = match role {
+            Role::Free => true,
+            Role::SlowLeader => at(l).is_some_and(|f| f.slow_leader),
+            Role::TruckLeader => at(l).is_some_and(|f| f.truck_leader),
+            Role::FastFollower => at(l).is_some_and(|f| f.fast_follower),
+            Role::Dense => {
+                at(l + 1).is_some_and(|f| f.dense_right)
+                    || (l > 0 && at(l - 1).is_some_and(|f| f.dense_left))
+            }
+            Role::TruckBeside => {
+                at(l + 1).is_some_and(|f| f.truck_right)
+                    || (l > 0 && at(l - 1).is_some_and(|f| f.truck_left))
+            }
+        };
+        if !ok {
+            return Err(format!("lane {l}: the {role:?} situation is not found"));
+        }
+    }
+    if recipe.template == Template::Poi && facts.iter().any(|f| f.pois.is_empty()) {
+        return Err("a start lane sees no point of interest ahead".into());
+    }
+    let mut lane_situations: BTreeMap<String, Value> = BTreeMap::new();
+    let mut present: Vec<&'static str> = Vec::new();
+    for f in &facts {
+        lane_situations.insert(f.lane.to_string(), json!(f.labels()));
+        for n in f.needs() {
+            if !present.contains(&n.as_str()) {
+                present.push(n.as_str());
+            }
+        }
+    }
+    present.sort();
+    let mut tags: BTreeMap<String, Value> = BTreeMap::new();
+    tags.insert("density".into(), json!(recipe.density.as_str()));
+    tags.insert("lane_count".into(), json!(lay.lanes));
+    tags.insert(
+        "road".into(),
+        json!(if lay.curvature.is_straight() {
+            "straight"
+        } else {
+            "curved"
+        }),
+    );
+    tags.insert("situations".into(), json!(present));
+    scenario.metadata.insert(
+        "lane_situations".into(),
+        serde_json::to_value(lane_situations).expect("json"),
+    );
+    scenario
+        .metadata
+        .insert("tags".into(), serde_json::to_value(tags).expect("json"));
+    Ok(scenario)
+}
+
+/// The density tag of a generated scenario (`metadata.tags.density`).
+pub fn density_tag(scenario: &Scenario) -> Option<&str> {
+    scenario.metadata.get("tags")?.get("density")?.as_str()
+}
+
+/// The road-shape tag of a generated scenario (`metadata.tags.road`).
+pub fn road_tag(scenario: &Scenario) -> Option<&str> {
+    scenario.metadata.get("tags")?.get("road")?.as_str()
+}

@@ -1,0 +1,669 @@
+//! The parallel runner: expands a selection into runs (pair × method ×
+//! backend × latency), executes them across a rayon pool, appends each
+//! finished record to `results.jsonl` at once (so an interrupted run loses
+//! nothing), skips runs already present there (resume), and finally rewrites
+//! the file sorted by key and writes the summary and tables.
+//!
+//! Determinism: each run owns all its state and reads only shared immutable
+//! inputs; no wall-clock time enters a record except its [`Timing`] block.
+//! Records are identical for any `-j`.
+
+use crate::dataset::{self, Intent, Pair, Split};
+use crate::interpretation::{self, Interpretation};
+use crate::method::{LlmSpec, Method};
+use crate::realization::{self, Expected, Thresholds};
+use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
+use crate::report::{self, Summary, TimingBlock};
+use crate::scheduled::ScheduledPolicy;
+use point_controller::{LqrConfig, LqrTracker};
+use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed};
+use point_planners::closed_loop::ClosedLoop;
+use point_planners::safety::{SafetyConfig, SafetyLayer};
+use point_planners::{
+    EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerKind, PlannerStack, PlanningInput,
+};
+use point_schedule_dsl::{Context, ScheduleRunner};
+use point_sim::metrics::MetricReport;
+use point_sim::{LaneGraph, Scenario, SceneGraph, Simulation, TrafficMode};
+use rayon::prelude::*;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Why a bench invocation failed as a whole (single runs never fail it:
+/// their errors are recorded in their records).
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The dataset could not be read.
+    #[error(transparent)]
+    Dataset(#[from] dataset::DatasetError),
+    /// The output directory could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The selection is empty or invalid.
+    #[error("{0}")]
+    Selection(String),
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
+    move |source| BenchError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// A filter on pairs: `intent=X`, `density=X`, `road=X`, `class=X`,
+/// `scenario=X`, or a bare word matched against all of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Filter {
+    key: Option<String>,
+    value: String,
+}
+
+impl Filter {
+    /// Parses `key=value` or a bare value.
+    pub fn parse(s: &str) -> Result<Filter, String> {
+        match s.split_once('=') {
+            Some((k, v)) => {
+                let k = k.trim();
+                if !["intent", "density", "road", "class", "scenario", "lanes"].contains(&k) {
+                    return Err(format!(
+                        "unknown filter key `{k}`; expected intent, density, road, class, scenario or lanes"
+                    ));
+                }
+                Ok(Filter {
+                    key: Some(k.to_string()),
+                    value: v.trim().to_string(),
+                })
+            }
+            None => Ok(Filter {
+                key: None,
+                value: s.trim().to_string(),
+            }),
+        }
+    }
+
+    fn matches(&self, p: &Pair) -> bool {
+        let intent = || p.intents.iter().any(|i| i.as_str() == self.value);
+        match self.key.as_deref() {
+            Some("intent") => intent(),
+            Some("density") => p.tags.density == self.value,
+            Some("road") => p.tags.road == self.value,
+            Some("class") => p.tags.intent_class == self.value,
+            Some("scenario") => p.scenario == self.value,
+            Some("lanes") => p.lane_count.to_string() == self.value,
+            _ => {
+                intent()
+                    || p.tags.density == self.value
+                    || p.tags.road == self.value
+                    || p.tags.intent_class == self.value
+                    || p.scenario == self.value
+            }
+        }
+    }
+}
+
+/// Everything a bench invocation needs.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// The dataset directory (`data/point`).
+    pub data_dir: PathBuf,
+    /// Which split.
+    pub split: Split,
+    /// Methods to run.
+    pub methods: Vec<Method>,
+    /// Interpreter backends for LLM-based methods.
+    pub llms: Vec<LlmSpec>,
+    /// Worker threads.
+    pub jobs: usize,
+    /// At most this many pairs (after filtering, in id order).
+    pub limit: Option<usize>,
+    /// Pair filters (all must match).
+    pub filters: Vec<Filter>,
+    /// Seed, recorded with the results (the offline backends are
+    /// deterministic and do not sample).
+    pub seed: u64,
+    /// Modelled LLM latencies (s); the first is the main table's.
+    pub latencies: Vec<f64>,
+    /// Output directory.
+    pub out_dir: PathBuf,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// One run to do.
+#[derive(Debug, Clone)]
+struct Job {
+    key: String,
+    pair: usize,
+    method: Method,
+    llm: Option<LlmSpec>,
+    latency: f64,
+}
+
+/// Shared immutable inputs: scenarios and maps, loaded once.
+struct Inputs {
+    pairs: Vec<Pair>,
+    scenarios: HashMap<String, (Arc<Scenario>, Arc<LaneGraph>)>,
+}
+
+/// The result of a bench invocation.
+#[derive(Debug)]
+pub struct Outcome {
+    /// All records (resumed and new), sorted by key.
+    pub records: Vec<RunRecord>,
+    /// The summary written to `summary.json`.
+    pub summary: Summary,
+    /// Runs skipped because `results.jsonl` already had them.
+    pub resumed: usize,
+}
+
+/// The run key: `pair/method[@llm]/latency`.
+fn key(pair: &Pair, method: Method, llm: Option<&LlmSpec>, latency: f64) -> String {
+    match llm {
+        Some(l) => format!("{}/{method}@{l}/{latency}", pair.id),
+        None => format!("{}/{method}/{latency}", pair.id),
+    }
+}
+
+/// Reads the records already in `results.jsonl`. Lines that don't parse
+/// (e.g. one cut short by a crash) are skipped and reported, never fatal.
+pub fn read_results(path: &Path) -> Result<(Vec<RunRecord>, Vec<String>), BenchError> {
+    let mut records = Vec::new();
+    let mut bad = Vec::new();
+    let file = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((records, bad)),
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(io_err(path))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<RunRecord>(&line) {
+            Ok(r) => records.push(r),
+            Err(e) => bad.push(format!("{}:{}: {e}", path.display(), i + 1)),
+        }
+    }
+    Ok((records, bad))
+}
+
+/// Runs the selection. See the module docs.
+pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
+    let started = Instant::now();
+    let mut pairs = dataset::load_split(&cfg.data_dir, cfg.split)?;
+    pairs.retain(|p| cfg.filters.iter().all(|f| f.matches(p)));
+    if let Some(n) = cfg.limit {
+        pairs.truncate(n);
+    }
+    if pairs.is_empty() {
+        return Err(BenchError::Selection(
+            "the selection matches no pairs (check --split, --filter and --limit)".into(),
+        ));
+    }
+    let latencies = if cfg.latencies.is_empty() {
+        vec![0.0]
+    } else {
+        cfg.latencies.clone()
+    };
+    let mut jobs = Vec::new();
+    for (i, p) in pairs.iter().enumerate() {
+        for &m in &cfg.methods {
+            if m.uses_llm() {
+                for l in &cfg.llms {
+                    for &lat in &latencies {
+                        jobs.push(Job {
+                            key: key(p, m, Some(l), lat),
+                            pair: i,
+                            method: m,
+                            llm: Some(l.clone()),
+                            latency: lat,
+                        });
+                    }
+                }
+            } else {
+                jobs.push(Job {
+                    key: key(p, m, None, 0.0),
+                    pair: i,
+                    method: m,
+                    llm: None,
+                    latency: 0.0,
+                });
+            }
+        }
+    }
+
+    std::fs::create_dir_all(&cfg.out_dir).map_err(io_err(&cfg.out_dir))?;
+    let results_path = cfg.out_dir.join("results.jsonl");
+    let (previous, bad) = read_results(&results_path)?;
+    for b in &bad {
+        eprintln!("warning: skipping unreadable result line {b}");
+    }
+    let wanted: BTreeSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
+    let done: BTreeSet<String> = previous.iter().map(|r| r.key.clone()).collect();
+    let todo: Vec<Job> = jobs
+        .iter()
+        .filter(|j| !done.contains(&j.key))
+        .cloned()
+        .collect();
+    let resumed = jobs.len() - todo.len();
+
+    // Load each needed scenario and its map once.
+    let names: BTreeSet<&str> = todo
+        .iter()
+        .map(|j| pairs[j.pair].scenario.as_str())
+        .collect();
+    let loaded: Vec<(String, Result<(Arc<Scenario>, Arc<LaneGraph>), String>)> = names
+        .par_iter()
+        .map(|name| {
+            let r = dataset::load_scenario(&cfg.data_dir, name)
+                .map_err(|e| e.to_string())
+                .and_then(|s| {
+                    let map = s.build_map().map_err(|e| e.to_string())?;
+                    Ok((Arc::new(s), Arc::new(map)))
+                });
+            (name.to_string(), r)
+        })
+        .collect();
+    let mut scenarios = HashMap::new();
+    let mut load_errors = HashMap::new();
+    for (name, r) in loaded {
+        match r {
+            Ok(v) => {
+                scenarios.insert(name, v);
+            }
+            Err(e) => {
+                load_errors.insert(name, e);
+            }
+        }
+    }
+    let inputs = Inputs { pairs, scenarios };
+
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&results_path)
+        .map_err(io_err(&results_path))?;
+    // A line cut short by a crash must not swallow the next record.
+    let ends_cleanly = std::fs::read(&results_path)
+        .map(|b| b.last().is_none_or(|&c| c == b'\n'))
+        .unwrap_or(true);
+    if !ends_cleanly {
+        writeln!(file).map_err(io_err(&results_path))?;
+    }
+    let writer = Mutex::new(std::io::BufWriter::new(file));
+    let bar = if cfg.progress {
+        let b = indicatif::ProgressBar::new(todo.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} runs  {per_sec}  ETA {eta}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.jobs.max(1))
+        .build()
+        .map_err(|e| {
+            BenchError::Selection(format!("cannot start {} worker threads: {e}", cfg.jobs))
+        })?;
+    let write_error: Mutex<Option<BenchError>> = Mutex::new(None);
+    let new: Vec<RunRecord> = pool.install(|| {
+        todo.par_iter()
+            .map(|job| {
+                let rec = match load_errors.get(&inputs.pairs[job.pair].scenario) {
+                    Some(e) => failed_record(job, &inputs.pairs[job.pair], e.clone()),
+                    None => execute(job, &inputs),
+                };
+                let line = serde_json::to_string(&rec).expect("records serialize");
+                let mut w = writer.lock().expect("writer lock");
+                if let Err(e) = writeln!(w, "{line}").and_then(|_| w.flush()) {
+                    write_error
+                        .lock()
+                        .expect("error lock")
+                        .get_or_insert(io_err(&results_path)(e));
+                }
+                bar.inc(1);
+                rec
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    if let Some(e) = write_error.into_inner().expect("error lock") {
+        return Err(e);
+    }
+    drop(writer);
+
+    // Keep everything: earlier records (also those outside this selection)
+    // and the new ones, sorted by key, written atomically.
+    let mut by_key: BTreeMap<String, RunRecord> = BTreeMap::new();
+    for r in previous.into_iter().chain(new.iter().cloned()) {
+        by_key.insert(r.key.clone(), r);
+    }
+    let all: Vec<RunRecord> = by_key.values().cloned().collect();
+    let mut text = String::new();
+    for r in &all {
+        text.push_str(&serde_json::to_string(r).expect("records serialize"));
+        text.push('\n');
+    }
+    write_atomic(&results_path, &text)?;
+
+    let selected: Vec<RunRecord> = all
+        .into_iter()
+        .filter(|r| wanted.contains(r.key.as_str()))
+        .collect();
+    let wall = started.elapsed().as_secs_f64();
+    let steps: f64 = new.iter().map(|r| r.steps as f64).sum();
+    let run_ms: f64 = new.iter().map(|r| r.timing.wall_ms).sum();
+    let timing = TimingBlock {
+        runs_executed: new.len(),
+        wall_s: wall,
+        runs_per_s: new.len() as f64 / wall.max(1e-9),
+        ms_per_step: if steps > 0.0 { run_ms / steps } else { 0.0 },
+        threads: cfg.jobs.max(1),
+    };
+    let summary = report::summarize(&selected, timing);
+    write_atomic(
+        &cfg.out_dir.join("summary.json"),
+        &(serde_json::to_string_pretty(&summary).expect("summary serializes") + "\n"),
+    )?;
+    write_atomic(&cfg.out_dir.join("table.md"), &report::markdown(&summary))?;
+    write_atomic(&cfg.out_dir.join("table.csv"), &report::csv(&summary))?;
+    Ok(Outcome {
+        records: selected,
+        summary,
+        resumed,
+    })
+}
+
+fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).map_err(io_err(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+/// The evaluator's expectations for a pair, by the dataset's label rule,
+/// with `stop` and the end of `pull_over` as stops.
+pub fn expected_for(pair: &Pair) -> Vec<Expected> {
+    let mut out = Vec::new();
+    let mut lane = pair.ego_lane;
+    let speed = pair.params.target_speed_mps;
+    for intent in &pair.intents {
+        match intent {
+            Intent::ChangeLeft => {
+                out.push(Expected::ChangeLeft);
+                lane += 1;
+            }
+            Intent::ChangeRight => {
+                out.push(Expected::ChangeRight);
+                lane = lane.saturating_sub(1);
+            }
+            Intent::Accelerate => out.push(Expected::Accelerate {
+                target_speed: speed,
+            }),
+            Intent::Decelerate => out.push(Expected::Decelerate {
+                target_speed: speed,
+            }),
+            Intent::KeepLane => out.push(Expected::KeepLane),
+            Intent::Stop => out.push(Expected::Stop),
+            Intent::PullOver => {
+                out.extend(std::iter::repeat_n(Expected::ChangeRight, lane));
+                lane = 0;
+                out.push(Expected::Stop);
+            }
+            Intent::Overtake => {
+                out.extend([
+                    Expected::ChangeLeft,
+                    Expected::Accelerate { target_speed: None },
+                    Expected::ChangeRight,
+                ]);
+            }
+        }
+    }
+    out
+}
+
+fn base_record(job: &Job, pair: &Pair) -> RunRecord {
+    RunRecord {
+        key: job.key.clone(),
+        pair_id: pair.id.clone(),
+        instruction_id: pair.instruction_id.clone(),
+        scenario: pair.scenario.clone(),
+        ego_lane: pair.ego_lane,
+        method: job.method.to_string(),
+        category: job.method.category().to_string(),
+        llm: job.llm.as_ref().map_or("-".into(), |l| l.to_string()),
+        model: "-".into(),
+        latency_s: job.latency,
+        intents: pair
+            .intents
+            .iter()
+            .map(|i| i.as_str().to_string())
+            .collect(),
+        density: pair.tags.density.clone(),
+        label: pair
+            .behaviours
+            .iter()
+            .map(|b| b.as_str().to_string())
+            .collect(),
+        predicted: None,
+        intent_correct: None,
+        fallback: false,
+        scores: Scores::default(),
+        realization: realization::Realization {
+            completed: 0,
+            total: expected_for(pair).len(),
+            completion_times: vec![],
+            realized: false,
+        },
+        llm_usage: LlmUsage::default(),
+        steps: 0,
+        trace: TraceSummary::default(),
+        metrics: serde_json::Value::Null,
+        error: None,
+        timing: Timing::default(),
+    }
+}
+
+fn failed_record(job: &Job, pair: &Pair, error: String) -> RunRecord {
+    RunRecord {
+        error: Some(error),
+        ..base_record(job, pair)
+    }
+}
+
+/// One planner command for the whole scenario: the single-planner ablation.
+struct FixedCommand {
+    stack: PlannerStack,
+    kind: PlannerKind,
+    ticks: BTreeMap<String, u32>,
+    blocked: u32,
+}
+
+impl FixedCommand {
+    fn command(&self, input: &PlanningInput<'_>) -> PlannerCommand {
+        let limit = input.scene.speed_limit.max(1.0);
+        match self.kind {
+            PlannerKind::LaneKeep => PlannerCommand::KEEP_LANE,
+            PlannerKind::ChangeLeft => PlannerCommand::ChangeLeft { target_speed: None },
+            PlannerKind::ChangeRight => PlannerCommand::ChangeRight { target_speed: None },
+            PlannerKind::Accelerate => PlannerCommand::Accelerate {
+                target_speed: limit,
+                accel: 1.5,
+            },
+            PlannerKind::Decelerate => PlannerCommand::Decelerate {
+                target_speed: 0.0,
+                decel: 2.0,
+                stop_at: None,
+            },
+        }
+    }
+}
+
+impl EgoPlanner for FixedCommand {
+    fn name(&self) -> String {
+        format!("single:{}", self.kind.name())
+    }
+    fn plan(&mut self, input: &PlanningInput<'_>) -> Plan {
+        let cmd = self.command(input);
+        let plan = self.stack.plan(&cmd, input);
+        *self.ticks.entry(self.kind.name().into()).or_default() += 1;
+        if plan.status == point_planners::PlannerStatus::Blocked {
+            self.blocked += 1;
+        }
+        plan
+    }
+}
+
+fn scores(m: &MetricReport) -> Scores {
+    Scores {
+        no_at_fault_collisions: m.scores.no_ego_at_fault_collisions,
+        ttc: m.scores.time_to_collision_within_bound,
+        drivable: m.scores.drivable_area_compliance,
+        speed_limit: m.scores.speed_limit_compliance,
+        direction: m.scores.driving_direction_compliance,
+        progress: m.scores.ego_progress_along_expert_route.unwrap_or(1.0),
+        making_progress: m.scores.ego_is_making_progress.unwrap_or(1.0),
+        comfort: m.scores.ego_is_comfortable,
+        score: m.score,
+    }
+}
+
+/// Executes one run. Never panics on bad data: errors end up in the record.
+fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
+    let t0 = Instant::now();
+    let pair = &inputs.pairs[job.pair];
+    let mut rec = base_record(job, pair);
+    let Some((base, map)) = inputs.scenarios.get(&pair.scenario) else {
+        rec.error = Some(format!("scenario `{}` was not loaded", pair.scenario));
+        return rec;
+    };
+    let scenario = match dataset::instantiate(base, pair.ego_lane) {
+        Ok(s) => Arc::new(s),
+        Err(e) => {
+            rec.error = Some(e.to_string());
+            return rec;
+        }
+    };
+    let mut sim = Simulation::new(scenario.clone(), map.clone(), TrafficMode::AsRecorded);
+    let tracker = LqrTracker::new(LqrConfig::nuplan());
+    let safety = SafetyLayer::new(SafetyConfig::default());
+    let mut lp = ClosedLoop::new(Some(safety), tracker, job.method.to_string());
+    let mut trace = TraceSummary::default();
+
+    match job.method {
+        Method::Ours { .. } => {
+            let llm = job.llm.clone().unwrap_or(LlmSpec::Oracle);
+            let scene0 =
+                SceneGraph::build(map, &scenario.ego.vehicle, sim.latest(), &scenario.pois);
+            let ctx = Context::from_scenario(&scenario, map);
+            let (checked, interp): (_, Interpretation) =
+                interpretation::interpret(pair, &llm, &scene0, &ctx);
+            let runner = match checked.as_ref() {
+                Some(c) => ScheduleRunner::new(c, &ctx),
+                None => ScheduleRunner::lane_keeping(),
+            };
+            let runner = match runner {
+                Ok(r) => r,
+                Err(e) => {
+                    rec.error = Some(e.to_string());
+                    return rec;
+                }
+            };
+            rec.predicted = Some(interp.behaviours.clone());
+            rec.intent_correct = Some(interp.behaviours == rec.label);
+            rec.fallback = interp.fallback;
+            rec.llm_usage = LlmUsage {
+                calls: interp.calls,
+                sim_latency_s: job.latency,
+                ..LlmUsage::default()
+            };
+            let mut policy = ScheduledPolicy::new(
+                runner,
+                PlannerStack::new(PlannerConfig::default()),
+                job.latency,
+            );
+            while let Some(tick) = lp.tick(&mut sim, &mut policy) {
+                policy.pending_intervention = tick
+                    .intervened
+                    .then(|| "safety layer: emergency deceleration".to_string());
+            }
+            let t = policy.runner().trace();
+            trace.steps_entered = t.steps_entered().iter().map(|s| s.to_string()).collect();
+            for e in &t.events {
+                use point_schedule_dsl::trace::{LeaveReason, TraceEvent};
+                match e {
+                    TraceEvent::Left {
+                        reason: LeaveReason::TimedOut { .. },
+                        ..
+                    } => trace.timeouts += 1,
+                    TraceEvent::GuardFired { .. } => trace.guard_interrupts += 1,
+                    _ => {}
+                }
+            }
+            trace.outcome = if policy.runner().finished() {
+                "finished".into()
+            } else {
+                "running".into()
+            };
+            trace.planner_ticks = policy.planner_ticks.clone();
+            trace.blocked_ticks = policy.blocked_ticks;
+        }
+        Method::Single(kind) => {
+            let mut policy = FixedCommand {
+                stack: PlannerStack::new(PlannerConfig::default()),
+                kind,
+                ticks: BTreeMap::new(),
+                blocked: 0,
+            };
+            while lp.tick(&mut sim, &mut policy).is_some() {}
+            trace.planner_ticks = policy.ticks;
+            trace.blocked_ticks = policy.blocked;
+            trace.outcome = "horizon".into();
+        }
+        Method::Idm | Method::PdmClosed | Method::LogReplay => {
+            let mut policy: Box<dyn EgoPlanner> = match job.method {
+                Method::Idm => Box::new(IdmPlanner::new(Default::default())),
+                Method::PdmClosed => Box::new(PdmClosed::default()),
+                _ => Box::new(LogReplay::default()),
+            };
+            while lp.tick(&mut sim, policy.as_mut()).is_some() {}
+            trace.outcome = "horizon".into();
+        }
+    }
+    trace.interventions = lp.log().interventions.len() as u32;
+
+    let history = sim.history();
+    let metrics =
+        point_sim::metrics::evaluate(history, map, scenario.expert.as_deref(), &scenario.route);
+    let expected = expected_for(pair);
+    rec.realization = realization::evaluate(
+        history,
+        map,
+        &scenario.ego.vehicle,
+        &expected,
+        !metrics.no_at_fault_collision(),
+        &Thresholds::default(),
+    );
+    rec.scores = scores(&metrics);
+    rec.steps = history.commands.len() as u32;
+    rec.metrics = serde_json::to_value(&metrics).unwrap_or(serde_json::Value::Null);
+    rec.trace = trace;
+    rec.timing = Timing {
+        wall_ms: t0.elapsed().as_secs_f64() * 1e3,
+        llm_wall_ms: 0.0,
+    };
+    rec
+}

@@ -1,0 +1,118 @@
+//! End-to-end: the benchmark's CI smoke split, determinism across thread
+//! counts, and resume.
+
+use point_bench::dataset::{self, Split};
+use point_bench::method::{LlmSpec, Method};
+use point_bench::record::RunRecord;
+use point_bench::runner::{self, RunConfig};
+use std::path::PathBuf;
+
+fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>) -> RunConfig {
+    RunConfig {
+        data_dir: dataset::default_data_dir(),
+        split: Split::Smoke,
+        methods,
+        llms: vec![LlmSpec::Oracle],
+        jobs,
+        limit,
+        filters: vec![],
+        seed: 0,
+        latencies: vec![0.0],
+        out_dir: out,
+        progress: false,
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("point-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// The system-level facts CI guards: with the oracle interpreter, the
+/// scheduling method realizes at least 80 % of the smoke pairs and stays
+/// free of at-fault collisions in at least 95 %.
+#[test]
+fn smoke_split_ours_oracle_realizes_and_stays_safe() {
+    let out = tmp("smoke");
+    let outcome = runner::run(&config(out.clone(), vec![Method::Ours { context: true }], 2, None))
+        .expect("the smoke split runs");
+    let n = outcome.records.len();
+    assert!(n >= 25, "the smoke split has about 30 pairs, got {n}");
+    let errors: Vec<_> = outcome.records.iter().filter_map(|r| r.error.as_ref()).collect();
+    assert!(errors.is_empty(), "runs failed: {errors:?}");
+    let realized = outcome.records.iter().filter(|r| r.realization.realized).count() as f64 / n as f64;
+    let safe = outcome
+        .records
+        .iter()
+        .filter(|r| r.scores.no_at_fault_collisions >= 1.0)
+        .count() as f64
+        / n as f64;
+    let failed: Vec<String> = outcome
+        .records
+        .iter()
+        .filter(|r| !r.realization.realized)
+        .map(|r| {
+            format!(
+                "{} {:?} {}/{}",
+                r.pair_id, r.label, r.realization.completed, r.realization.total
+            )
+        })
+        .collect();
+    assert!(realized >= 0.8, "realization {realized:.3} < 0.8; not realized: {failed:?}");
+    assert!(safe >= 0.95, "at-fault-collision-free {safe:.3} < 0.95");
+    // Oracle interpretation is the label by construction.
+    assert!(outcome.records.iter().all(|r| r.intent_correct == Some(true)));
+    for f in ["results.jsonl", "summary.json", "table.md", "table.csv"] {
+        assert!(out.join(f).exists(), "{f} written");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn strip_timing(mut r: RunRecord) -> String {
+    r.timing = Default::default();
+    serde_json::to_string(&r).unwrap()
+}
+
+/// Bit-identical records for -j 1 and -j 2, and resume skips finished runs
+/// without redoing or losing them.
+#[test]
+fn results_are_identical_for_any_thread_count_and_resume_skips() {
+    let methods = vec![Method::Ours { context: true }, Method::Idm];
+    let a_dir = tmp("j1");
+    let b_dir = tmp("j2");
+    let a = runner::run(&config(a_dir.clone(), methods.clone(), 1, Some(4))).unwrap();
+    let b = runner::run(&config(b_dir.clone(), methods.clone(), 2, Some(4))).unwrap();
+    assert_eq!(a.records.len(), 8);
+    let a_lines: Vec<String> = a.records.into_iter().map(strip_timing).collect();
+    let b_lines: Vec<String> = b.records.into_iter().map(strip_timing).collect();
+    assert_eq!(a_lines, b_lines);
+
+    // Resume: a second invocation finds every run done.
+    let again = runner::run(&config(b_dir.clone(), methods, 2, Some(4))).unwrap();
+    assert_eq!(again.resumed, 8);
+    assert_eq!(again.summary.timing.runs_executed, 0);
+    let again_lines: Vec<String> = again.records.into_iter().map(strip_timing).collect();
+    assert_eq!(again_lines, b_lines);
+
+    // A truncated last line (a crash mid-write) is skipped, not fatal, and
+    // that run is redone.
+    let path = b_dir.join("results.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let keep: Vec<&str> = text.lines().collect();
+    let cut = format!("{}\n{}", keep[..7].join("\n"), &keep[7][..keep[7].len() / 2]);
+    std::fs::write(&path, cut).unwrap();
+    let redo = runner::run(&config(
+        b_dir.clone(),
+        vec![Method::Ours { context: true }, Method::Idm],
+        2,
+        Some(4),
+    ))
+    .unwrap();
+    assert_eq!(redo.resumed, 7);
+    assert_eq!(redo.summary.timing.runs_executed, 1);
+    let redo_lines: Vec<String> = redo.records.into_iter().map(strip_timing).collect();
+    assert_eq!(redo_lines, b_lines);
+    let _ = std::fs::remove_dir_all(&a_dir);
+    let _ = std::fs::remove_dir_all(&b_dir);
+}
