@@ -14,6 +14,8 @@ use point_bench::runner::{self, Filter, RunConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod dsl_cli;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "point-bench",
@@ -35,6 +37,24 @@ struct Cli {
 enum Command {
     /// Run the benchmark (the default).
     Run(RunArgs),
+    /// Check a schedule (.dsl text or .json); exit 0 when clean, 1 on errors.
+    Check {
+        /// The schedule file.
+        file: PathBuf,
+        /// A scenario file giving the scene context (lanes, limit, POIs, horizon).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: dsl_cli::OutputFormat,
+    },
+    /// Pretty-print a schedule in its own format.
+    Fmt {
+        /// The schedule file.
+        file: PathBuf,
+    },
+    /// Print the schedule JSON Schema (strict dialect, for structured output).
+    Schema,
     /// Dataset maintenance: regenerate or verify the committed files.
     Dataset {
         #[command(subcommand)]
@@ -159,6 +179,18 @@ fn main() -> Result<ExitCode> {
     match cli.command {
         None => run(cli.run),
         Some(Command::Run(args)) => run(args),
+        Some(Command::Check {
+            file,
+            scenario,
+            format,
+        }) => dsl_cli::check(&file, scenario.as_deref(), format),
+        Some(Command::Fmt { file }) => dsl_cli::fmt(&file).map(|()| ExitCode::SUCCESS),
+        Some(Command::Schema) => {
+            use std::io::Write;
+            // A closed pipe (`| head`) is not an error worth a panic.
+            let _ = writeln!(std::io::stdout().lock(), "{}", dsl_cli::schema());
+            Ok(ExitCode::SUCCESS)
+        }
         Some(Command::Dataset { action, data }) => match action {
             DatasetAction::Regenerate => {
                 let report = dataset::regenerate(&data).into_diagnostic()?;

@@ -16,11 +16,11 @@ use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
 use crate::report::{self, Summary, TimingBlock};
 use crate::scheduled::ScheduledPolicy;
 use point_controller::{LqrConfig, LqrTracker};
-use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed};
+use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed, SinglePlanner};
 use point_planners::closed_loop::ClosedLoop;
 use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{
-    EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerKind, PlannerStack, PlanningInput,
+    EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStack, PlannerStatus,
 };
 use point_schedule_dsl::{Context, ScheduleRunner};
 use point_sim::metrics::MetricReport;
@@ -484,46 +484,22 @@ fn failed_record(job: &Job, pair: &Pair, error: String) -> RunRecord {
     }
 }
 
-/// One planner command for the whole scenario: the single-planner ablation.
-struct FixedCommand {
-    stack: PlannerStack,
-    kind: PlannerKind,
-    ticks: BTreeMap<String, u32>,
-    blocked: u32,
-}
-
-impl FixedCommand {
-    fn command(&self, input: &PlanningInput<'_>) -> PlannerCommand {
-        let limit = input.scene.speed_limit.max(1.0);
-        match self.kind {
-            PlannerKind::LaneKeep => PlannerCommand::KEEP_LANE,
-            PlannerKind::ChangeLeft => PlannerCommand::ChangeLeft { target_speed: None },
-            PlannerKind::ChangeRight => PlannerCommand::ChangeRight { target_speed: None },
-            PlannerKind::Accelerate => PlannerCommand::Accelerate {
-                target_speed: limit,
-                accel: 1.5,
-            },
-            PlannerKind::Decelerate => PlannerCommand::Decelerate {
-                target_speed: 0.0,
-                decel: 2.0,
-                stop_at: None,
-            },
-        }
-    }
-}
-
-impl EgoPlanner for FixedCommand {
-    fn name(&self) -> String {
-        format!("single:{}", self.kind.name())
-    }
-    fn plan(&mut self, input: &PlanningInput<'_>) -> Plan {
-        let cmd = self.command(input);
-        let plan = self.stack.plan(&cmd, input);
-        *self.ticks.entry(self.kind.name().into()).or_default() += 1;
-        if plan.status == point_planners::PlannerStatus::Blocked {
-            self.blocked += 1;
-        }
-        plan
+/// The fixed command of the single-planner ablation `kind`: default
+/// parameters, speeds at the limit (the planners cap them there).
+fn single_command(kind: PlannerKind) -> PlannerCommand {
+    match kind {
+        PlannerKind::LaneKeep => PlannerCommand::KEEP_LANE,
+        PlannerKind::ChangeLeft => PlannerCommand::ChangeLeft { target_speed: None },
+        PlannerKind::ChangeRight => PlannerCommand::ChangeRight { target_speed: None },
+        PlannerKind::Accelerate => PlannerCommand::Accelerate {
+            target_speed: 70.0,
+            accel: 1.5,
+        },
+        PlannerKind::Decelerate => PlannerCommand::Decelerate {
+            target_speed: 0.0,
+            decel: 2.0,
+            stop_at: None,
+        },
     }
 }
 
@@ -619,18 +595,12 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
                 "running".into()
             };
             trace.planner_ticks = policy.planner_ticks.clone();
-            trace.blocked_ticks = policy.blocked_ticks;
         }
         Method::Single(kind) => {
-            let mut policy = FixedCommand {
-                stack: PlannerStack::new(PlannerConfig::default()),
-                kind,
-                ticks: BTreeMap::new(),
-                blocked: 0,
-            };
+            let mut policy = SinglePlanner::new(single_command(kind), PlannerConfig::default());
             while lp.tick(&mut sim, &mut policy).is_some() {}
-            trace.planner_ticks = policy.ticks;
-            trace.blocked_ticks = policy.blocked;
+            *trace.planner_ticks.entry(kind.name().into()).or_default() =
+                lp.log().ticks.len() as u32;
             trace.outcome = "horizon".into();
         }
         Method::Idm | Method::PdmClosed | Method::LogReplay => {
@@ -644,6 +614,12 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
         }
     }
     trace.interventions = lp.log().interventions.len() as u32;
+    trace.blocked_ticks = lp
+        .log()
+        .ticks
+        .iter()
+        .filter(|t| t.status == PlannerStatus::Blocked)
+        .count() as u32;
 
     let history = sim.history();
     let metrics =

@@ -27,8 +27,6 @@ pub struct ScheduledPolicy {
     last_command: Option<PlannerCommand>,
     /// Ticks per planner kind.
     pub planner_ticks: BTreeMap<String, u32>,
-    /// Ticks where the planner reported Blocked.
-    pub blocked_ticks: u32,
 }
 
 impl ScheduledPolicy {
@@ -43,7 +41,6 @@ impl ScheduledPolicy {
             held_stop: None,
             last_command: None,
             planner_ticks: BTreeMap::new(),
-            blocked_ticks: 0,
         }
     }
 
@@ -85,14 +82,16 @@ impl EgoPlanner for ScheduledPolicy {
     fn plan(&mut self, input: &PlanningInput<'_>) -> Plan {
         let scheduled = input.observation.time + 1e-9 >= self.arrival;
         let cmd = self.command(input);
+        // Two consecutive runs of the same command (e.g. change_right twice)
+        // are two planner episodes: restart the stack's episode state.
+        if scheduled && self.held_stop.is_none() && self.runner.fresh_command() {
+            self.stack.reset();
+        }
         let plan = self.stack.plan(&cmd, input);
         *self
             .planner_ticks
             .entry(cmd.kind().name().to_string())
             .or_default() += 1;
-        if plan.status == PlannerStatus::Blocked {
-            self.blocked_ticks += 1;
-        }
         if scheduled {
             self.last_status = Some(plan.status);
             self.last_command = Some(cmd);

@@ -245,6 +245,39 @@ fn summary(scenes: &[Scene]) {
 
 fn bench(c: &mut Criterion) {
     let scenes = scenes();
+    if std::env::var("MICRO").is_ok() {
+        use point_planners::lateral::{LateralConfig, LateralInput, LateralQp};
+        use point_planners::longitudinal::{LongitudinalConfig, LongitudinalInput, LongitudinalQp};
+        let mut lat = LateralQp::new(LateralConfig::default(), 40, 0.1, &SolverSettings::TUNED).unwrap();
+        let mut lon = LongitudinalQp::new(LongitudinalConfig::default(), 40, 0.1, &SolverSettings::TUNED).unwrap();
+        for (name, d0) in [("centred", 0.0), ("change", -3.5)] {
+            let mut t = Vec::new();
+            let mut it = 0;
+            for _ in 0..2000 {
+                let inp = LateralInput { initial: [d0, 0.0, 0.0], d_ref: &[0.0; 40], lower: &[-3.9; 40], upper: &[0.4; 40], speed: &[15.0; 40], ref_accel: &[0.0; 41] };
+                let st = Instant::now();
+                black_box(lat.solve(&inp).unwrap());
+                t.push(st.elapsed().as_secs_f64() * 1e6);
+                it = lat.call_stats().iterations;
+            }
+            println!("lateral {name}: {:.1} µs, {} solves, {it} it", median(&mut t), lat.call_stats().solves);
+        }
+        for (rho, lead) in [(1e4, true), (1e3, true), (1e2, true), (1e4, false)] {
+            let mut lon = LongitudinalQp::new(LongitudinalConfig { slack_penalty: rho, ..LongitudinalConfig::default() }, 40, 0.1, &SolverSettings::TUNED).unwrap();
+            let mut t = Vec::new();
+            let mut it = 0;
+            for _ in 0..2000 {
+                let inp = LongitudinalInput { v0: 15.0, a0: 0.0, v_ref: &[15.0; 40], v_max: &[15.0; 40], a_max: 2.0, brake: 4.0, headway: 1.5, lead: lead.then_some(point_planners::longitudinal::Forecast { gap: 30.0, speed: 12.0 }), front: None, rear: None, stop: None };
+                let st = Instant::now();
+                black_box(lon.solve(&inp).unwrap());
+                t.push(st.elapsed().as_secs_f64() * 1e6);
+                it = lon.call_stats().iterations;
+            }
+            println!("longitudinal rho {rho} lead {lead}: {:.1} µs, {} solves, {it} it", median(&mut t), lon.call_stats().solves);
+        }
+        let _ = &mut lon;
+        return;
+    }
     if std::env::var("VARIANTS").is_ok() {
         let variants = [
             ("tuned", SolverSettings::TUNED),

@@ -16,6 +16,7 @@ pub mod longitudinal;
 pub mod mpc;
 pub mod qp;
 pub mod reference;
+pub mod row_groups;
 pub mod safety;
 pub mod speed_change;
 pub mod speed_profile;

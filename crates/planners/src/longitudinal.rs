@@ -32,6 +32,7 @@
 //! of groups, each built on first use and then reused.
 
 use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings};
+use crate::row_groups::{ActiveGroups, CallStats};
 use crate::speed_profile;
 use serde::{Deserialize, Serialize};
 
@@ -165,27 +166,44 @@ pub struct SpeedPlan {
     pub slacks: GapSlacks,
 }
 
+/// Optional row group (bit above the gap groups): v ≥ 0.
+const VMIN: usize = 1 << 4;
+/// Optional row group: a ≥ −brake.
+const AMIN: usize = 1 << 5;
+/// Optional row group: a ≤ a_max.
+const AMAX: usize = 1 << 6;
+/// Optional row group: |j| ≤ j_max.
+const JERK: usize = 1 << 7;
+/// Violation of an omitted row that counts as "needed" (m/s, m/s²).
+const CHECK_TOL: f64 = 1e-4;
+
 struct Instance {
     qp: Qp,
     init_rows: [Row; 3],
     /// Per step k = 1..N: the v̄ row.
     vmax_rows: Vec<Row>,
-    /// Per step: a_max and −a_min rows.
-    accel_rows: Vec<[Row; 2]>,
+    /// Per step: the a ≤ a_max row, when present.
+    amax_rows: Option<Vec<Row>>,
+    /// Per step: the −a ≤ brake row, when present.
+    amin_rows: Option<Vec<Row>>,
     /// Per group present: its rows k = 1..N and its slack index.
     groups: [Option<(Vec<Row>, usize)>; 4],
     /// The own-lane headway the lead rows carry now.
     headway: f64,
 }
 
-/// The longitudinal QPs (one per combination of row groups), built lazily.
+/// The longitudinal QPs, one per combination of gap-row groups and
+/// optional bound groups (v ≥ 0, a ≥ −brake, a ≤ a_max and the jerk
+/// bounds, each added when the solution needs it; see
+/// [`crate::row_groups`]), built lazily. The speed cap v ≤ v̄ is always in.
 pub struct LongitudinalQp {
     cfg: LongitudinalConfig,
     steps: usize,
     dt: f64,
     settings: SolverSettings,
     instances: Vec<Option<Instance>>,
-    last_mask: usize,
+    active: ActiveGroups,
+    stats: CallStats,
 }
 
 impl std::fmt::Debug for LongitudinalQp {
@@ -196,13 +214,15 @@ impl std::fmt::Debug for LongitudinalQp {
                 "built",
                 &self.instances.iter().filter(|i| i.is_some()).count(),
             )
+            .field("stats", &self.stats)
             .finish()
     }
 }
 
 impl LongitudinalQp {
     /// An empty cache for `steps` steps of `dt` seconds; the instance
-    /// without gap rows is built now, so configuration errors show at once.
+    /// with the bounds but no gap rows is built now, so configuration errors
+    /// show at once.
     pub fn new(
         cfg: LongitudinalConfig,
         steps: usize,
@@ -214,10 +234,11 @@ impl LongitudinalQp {
             steps,
             dt,
             settings: *settings,
-            instances: (0..16).map(|_| None).collect(),
-            last_mask: 0,
+            instances: (0..256).map(|_| None).collect(),
+            active: ActiveGroups::new(4),
+            stats: CallStats::default(),
         };
-        me.instance(0)?;
+        me.instance(VMIN | AMIN | AMAX | JERK)?;
         Ok(me)
     }
 
@@ -231,9 +252,9 @@ impl LongitudinalQp {
         self.steps
     }
 
-    /// The QP of the last solve (for statistics).
-    pub fn last_qp(&self) -> Option<&Qp> {
-        self.instances[self.last_mask].as_ref().map(|i| &i.qp)
+    /// Solver figures of the last [`LongitudinalQp::solve`] call.
+    pub fn call_stats(&self) -> CallStats {
+        self.stats
     }
 
     fn instance(&mut self, mask: usize) -> Result<&mut Instance, QpError> {
@@ -296,18 +317,25 @@ impl LongitudinalQp {
         }
         // Bounds.
         let mut vmax_rows = Vec::with_capacity(n);
-        let mut accel_rows = Vec::with_capacity(n);
+        let mut amax_rows = (mask & AMAX != 0).then(|| Vec::with_capacity(n));
+        let mut amin_rows = (mask & AMIN != 0).then(|| Vec::with_capacity(n));
         for k in 1..=n {
             vmax_rows.push(b.add_le(&[(v(k), 1.0)], 1.0)); // v ≤ v̄
-            b.add_le(&[(v(k), -1.0)], 0.0); // v ≥ 0
-            accel_rows.push([
-                b.add_le(&[(a(k), 1.0)], cfg.max_accel),
-                b.add_le(&[(a(k), -1.0)], cfg.max_brake),
-            ]);
+            if mask & VMIN != 0 {
+                b.add_le(&[(v(k), -1.0)], 0.0); // v ≥ 0
+            }
+            if let Some(rows) = amax_rows.as_mut() {
+                rows.push(b.add_le(&[(a(k), 1.0)], cfg.max_accel)); // a ≤ a_max
+            }
+            if let Some(rows) = amin_rows.as_mut() {
+                rows.push(b.add_le(&[(a(k), -1.0)], cfg.max_brake)); // −a ≤ brake
+            }
         }
-        for k in 0..n {
-            b.add_le(&[(j(k), 1.0)], cfg.max_jerk);
-            b.add_le(&[(j(k), -1.0)], cfg.max_jerk);
+        if mask & JERK != 0 {
+            for k in 0..n {
+                b.add_le(&[(j(k), 1.0)], cfg.max_jerk);
+                b.add_le(&[(j(k), -1.0)], cfg.max_jerk);
+            }
         }
         // Gap-row groups.
         let mut groups: [Option<(Vec<Row>, usize)>; 4] = [None, None, None, None];
@@ -345,7 +373,8 @@ impl LongitudinalQp {
             qp,
             init_rows,
             vmax_rows,
-            accel_rows,
+            amax_rows,
+            amin_rows,
             groups,
             headway: cfg.headway,
         })
@@ -363,6 +392,13 @@ impl LongitudinalQp {
     /// Solves for the given tick. The initial state is made consistent with
     /// the hard bounds first (see [`speed_profile::feasible_start`]).
     pub fn solve(&mut self, input: &LongitudinalInput<'_>) -> Result<SpeedPlan, QpError> {
+        self.stats = CallStats::default();
+        let result = self.solve_groups(input);
+        self.active.end_call();
+        result
+    }
+
+    fn solve_groups(&mut self, input: &LongitudinalInput<'_>) -> Result<SpeedPlan, QpError> {
         let (n, dt) = (self.steps, self.dt);
         assert!(
             input.v_ref.len() == n && input.v_max.len() == n,
@@ -375,7 +411,10 @@ impl LongitudinalQp {
         // Fastest jerk-limited braking from (v0, a0): the speed cap must not
         // be tighter than what braking can reach, or the QP has no solution.
         let envelope = speed_profile::braking(v0, a0, brake, cfg.max_jerk, n, dt);
-        let mut mask = 0usize;
+        let caps: Vec<f64> = (1..=n)
+            .map(|k| input.v_max[k - 1].max(0.0).max(envelope.v[k] + 1e-3))
+            .collect();
+        let mut gap_mask = 0usize;
         for (g, present) in [
             (Group::Lead, input.lead.is_some()),
             (Group::Front, input.front.is_some()),
@@ -383,74 +422,110 @@ impl LongitudinalQp {
             (Group::Stop, input.stop.is_some()),
         ] {
             if present {
-                mask |= 1 << g as usize;
+                gap_mask |= 1 << g as usize;
             }
         }
         let ramp: Vec<f64> = (1..=n)
             .map(|k| self.ramped_headway(input.headway, k as f64 * dt))
             .collect();
-        self.last_mask = mask;
-        let inst = self.instance(mask)?;
-        inst.qp.set_b(inst.init_rows[0], 0.0);
-        inst.qp.set_b(inst.init_rows[1], v0);
-        inst.qp.set_b(inst.init_rows[2], a0);
-        for k in 1..=n {
-            let i = k - 1;
-            inst.qp.q_mut()[n + 1 + k] = -2.0 * cfg.w_speed * input.v_ref[i];
-            let cap = input.v_max[i].max(0.0).max(envelope.v[k] + 1e-3);
-            inst.qp.set_b(inst.vmax_rows[i], cap);
-            inst.qp.set_b(inst.accel_rows[i][0], a_max);
-            inst.qp.set_b(inst.accel_rows[i][1], brake);
-        }
-        if let Some((rows, _)) = &inst.groups[Group::Lead as usize] {
-            let rows = rows.clone();
-            if inst.headway != input.headway {
-                for (i, r) in rows.iter().enumerate() {
-                    inst.qp.set_a(*r, n + 1 + i + 1, ramp[i])?;
+        // Optional groups, in ActiveGroups' bit order: VMIN, AMIN, AMAX, JERK
+        // = bits 0..3 (bits 4..7 of the instance mask).
+        let mut optional = self.active.start_mask(0) as usize;
+        loop {
+            let mask = gap_mask | (optional << 4);
+            let inst = self.instance(mask)?;
+            let qp = &mut inst.qp;
+            qp.set_b(inst.init_rows[0], 0.0);
+            qp.set_b(inst.init_rows[1], v0);
+            qp.set_b(inst.init_rows[2], a0);
+            for k in 1..=n {
+                let i = k - 1;
+                qp.q_mut()[n + 1 + k] = -2.0 * cfg.w_speed * input.v_ref[i];
+                qp.set_b(inst.vmax_rows[i], caps[i]);
+                if let Some(rows) = &inst.amax_rows {
+                    qp.set_b(rows[i], a_max);
                 }
-                inst.headway = input.headway;
+                if let Some(rows) = &inst.amin_rows {
+                    qp.set_b(rows[i], brake);
+                }
             }
-        }
-        let g_min = cfg.min_gap;
-        for (g, fc) in [
-            (Group::Lead, input.lead),
-            (Group::Front, input.front),
-            (Group::Rear, input.rear),
-        ] {
-            let (Some(fc), Some((rows, _))) = (fc, &inst.groups[g as usize]) else {
-                continue;
-            };
-            for (i, r) in rows.iter().enumerate() {
-                let t = (i + 1) as f64 * dt;
-                let rhs = match g {
-                    Group::Rear => fc.gap - fc.speed * t - g_min - cfg.change_headway * fc.speed,
-                    _ => fc.gap + fc.speed.max(0.0) * t - g_min,
+            if let Some((rows, _)) = &inst.groups[Group::Lead as usize] {
+                if inst.headway != input.headway {
+                    for (i, r) in rows.iter().enumerate() {
+                        qp.set_a(*r, n + 1 + i + 1, ramp[i])?;
+                    }
+                    inst.headway = input.headway;
+                }
+            }
+            let g_min = cfg.min_gap;
+            for (g, fc) in [
+                (Group::Lead, input.lead),
+                (Group::Front, input.front),
+                (Group::Rear, input.rear),
+            ] {
+                let (Some(fc), Some((rows, _))) = (fc, &inst.groups[g as usize]) else {
+                    continue;
                 };
-                inst.qp.set_b(*r, rhs);
+                for (i, r) in rows.iter().enumerate() {
+                    let t = (i + 1) as f64 * dt;
+                    let rhs = match g {
+                        Group::Rear => {
+                            fc.gap - fc.speed * t - g_min - cfg.change_headway * fc.speed
+                        }
+                        _ => fc.gap + fc.speed.max(0.0) * t - g_min,
+                    };
+                    qp.set_b(*r, rhs);
+                }
             }
-        }
-        if let (Some(stop), Some((rows, _))) = (input.stop, &inst.groups[Group::Stop as usize]) {
-            for r in rows {
-                inst.qp.set_b(*r, stop);
+            if let (Some(stop), Some((rows, _))) = (input.stop, &inst.groups[Group::Stop as usize])
+            {
+                for r in rows {
+                    qp.set_b(*r, stop);
+                }
             }
+            let result = qp.solve().map(|x| x.to_vec());
+            let st = *qp.stats();
+            let slack_index: Vec<Option<usize>> = inst
+                .groups
+                .iter()
+                .map(|g| g.as_ref().map(|(_, i)| *i))
+                .collect();
+            self.stats.add(&st);
+            let x = result?;
+            let mut violated = 0usize;
+            for k in 1..=n {
+                if optional & 1 == 0 && x[n + 1 + k] < -CHECK_TOL {
+                    violated |= 1;
+                }
+                let acc = x[2 * (n + 1) + k];
+                if optional & 2 == 0 && acc < -brake - CHECK_TOL {
+                    violated |= 2;
+                }
+                if optional & 4 == 0 && acc > a_max + CHECK_TOL {
+                    violated |= 4;
+                }
+                if optional & 8 == 0 && x[3 * (n + 1) + k - 1].abs() > cfg.max_jerk + CHECK_TOL {
+                    violated |= 8;
+                }
+            }
+            if violated != 0 {
+                self.active.needed(violated as u32);
+                optional |= violated;
+                continue;
+            }
+            let slack = |g: Group| slack_index[g as usize].map_or(0.0, |i| x[i].max(0.0));
+            return Ok(SpeedPlan {
+                s: x[0..=n].to_vec(),
+                v: x[n + 1..2 * (n + 1)].iter().map(|v| v.max(0.0)).collect(),
+                a: x[2 * (n + 1)..3 * (n + 1)].to_vec(),
+                slacks: GapSlacks {
+                    lead: slack(Group::Lead),
+                    front: slack(Group::Front),
+                    rear: slack(Group::Rear),
+                    stop: slack(Group::Stop),
+                },
+            });
         }
-        let x = inst.qp.solve()?;
-        let slack = |g: Group| {
-            inst.groups[g as usize]
-                .as_ref()
-                .map_or(0.0, |(_, i)| x[*i].max(0.0))
-        };
-        Ok(SpeedPlan {
-            s: x[0..=n].to_vec(),
-            v: x[n + 1..2 * (n + 1)].iter().map(|v| v.max(0.0)).collect(),
-            a: x[2 * (n + 1)..3 * (n + 1)].to_vec(),
-            slacks: GapSlacks {
-                lead: slack(Group::Lead),
-                front: slack(Group::Front),
-                rear: slack(Group::Rear),
-                stop: slack(Group::Stop),
-            },
-        })
     }
 }
 

@@ -290,14 +290,10 @@ impl Mpc {
             stop: req.stop,
         };
         let result = self.longitudinal.solve(&input);
-        // Count every solve Clarabel ran (not data refused before solving).
-        if !matches!(result, Err(QpError::NonFinite { .. }) | Err(QpError::Setup(_))) {
-            if let Some(st) = self.longitudinal.last_qp().map(|q| *q.stats()) {
-                info.qp_solves += 1;
-                info.qp_iterations += st.iterations;
-                self.solve_seconds += st.solve_time;
-            }
-        }
+        let st = self.longitudinal.call_stats();
+        info.qp_solves += st.solves;
+        info.qp_iterations += st.iterations;
+        self.solve_seconds += st.seconds;
         match result {
             Ok(plan) => (plan, true),
             Err(e) => {
@@ -349,12 +345,10 @@ impl Mpc {
             ref_accel: &ref_accel,
         };
         let result = self.lateral.solve(&input);
-        if !matches!(result, Err(QpError::NonFinite { .. })) {
-            let st = *self.lateral.qp().stats();
-            info.qp_solves += 1;
-            info.qp_iterations += st.iterations;
-            self.solve_seconds += st.solve_time;
-        }
+        let st = self.lateral.call_stats();
+        info.qp_solves += st.solves;
+        info.qp_iterations += st.iterations;
+        self.solve_seconds += st.seconds;
         match result {
             Ok(plan) => plan,
             Err(e) => {

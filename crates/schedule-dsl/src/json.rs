@@ -34,7 +34,60 @@ pub fn load_json(text: &str) -> Result<(Schedule, SpanMap), Diagnostic> {
         }
     };
     // Deserialization consumed the whole document, so it is valid JSON.
-    Ok((schedule, locate(text)))
+    let spans = locate(text);
+    // serde refuses unknown fields of structs and struct variants, but not
+    // of unit variants in tagged unions (`{"q": "speed", "x": 1}`): compare
+    // the keys with the canonical serialization, which has every field.
+    if let (Ok(input), Ok(canonical)) = (
+        serde_json::from_str::<serde_json::Value>(text),
+        serde_json::to_value(&schedule),
+    ) && let Some((pointer, key, expected)) = unknown_field(&input, &canonical, String::new())
+    {
+        let mut d = Diagnostic::new(
+            Code::Json,
+            pointer.clone(),
+            format!("unknown field `{key}`, expected one of {expected}"),
+            "the schedule must match the JSON Schema printed by `point-bench schema`",
+        );
+        d.span = crate::diagnostic::span_for(&spans, &pointer);
+        return Err(d);
+    }
+    Ok((schedule, spans))
+}
+
+/// The first key of `input` that `canonical` lacks: its pointer, the key
+/// and the keys expected there.
+fn unknown_field(
+    input: &serde_json::Value,
+    canonical: &serde_json::Value,
+    pointer: String,
+) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    match (input, canonical) {
+        (Value::Object(a), Value::Object(b)) => {
+            for (k, v) in a {
+                let here = format!("{pointer}/{}", escape(k));
+                match b.get(k) {
+                    None => {
+                        let expected: Vec<String> = b.keys().map(|k| format!("`{k}`")).collect();
+                        return Some((here, k.clone(), expected.join(", ")));
+                    }
+                    Some(w) => {
+                        if let Some(found) = unknown_field(v, w, here) {
+                            return Some(found);
+                        }
+                    }
+                }
+            }
+            None
+        }
+        (Value::Array(a), Value::Array(b)) => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .find_map(|(i, (v, w))| unknown_field(v, w, format!("{pointer}/{i}"))),
+        _ => None,
+    }
 }
 
 /// Serializes a schedule as indented JSON (every optional field present,

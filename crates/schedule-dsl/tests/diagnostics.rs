@@ -114,6 +114,18 @@ fn e002_json() {
         "{}",
         d.message
     );
+    // Also inside tagged unions (predicates, quantities, planner calls).
+    let mut v = serde_json::to_value(syntax::parse(BASE).unwrap().0).unwrap();
+    v["steps"][1]["done"]["lhs"]["colour"] = serde_json::json!(3);
+    let d = json::load_json(&v.to_string()).unwrap_err();
+    assert_eq!(d.code, Code::Json);
+    assert!(d.message.contains("colour"), "{}", d.message);
+    assert!(d.pointer.starts_with("/steps/1/done"), "{}", d.pointer);
+    let mut v = serde_json::to_value(syntax::parse(BASE).unwrap().0).unwrap();
+    v["steps"][0]["plan"]["planner"] = serde_json::json!("teleport");
+    let d = json::load_json(&v.to_string()).unwrap_err();
+    assert!(d.message.contains("teleport"), "{}", d.message);
+    assert_eq!(d.pointer, "/steps/0/plan/planner");
     // Not JSON at all.
     let d = json::load_json("steps: []").unwrap_err();
     assert_eq!(d.code, Code::Json);

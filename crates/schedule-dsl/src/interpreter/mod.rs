@@ -7,6 +7,10 @@
 //! that command. There is no wall clock anywhere: elapsed times come from
 //! the snapshots' simulation times, so a run is deterministic and takes as
 //! long as the computation, not as the scenario.
+//!
+//! A planner that keeps state across ticks must restart its episode when
+//! [`ScheduleRunner::fresh_command`] is true: a repeated step or two
+//! consecutive steps can emit the same command for two different runs.
 
 mod tasks;
 
