@@ -1079,6 +1079,19 @@ pub struct InterpretOutput {
     pub fallback: bool,
 }
 
+impl InterpretOutput {
+    /// The output line of `record` under `id`.
+    pub fn from_record(id: impl Into<String>, record: &InterpretationRecord) -> Self {
+        Self {
+            id: id.into(),
+            behaviors: record.behaviours.clone(),
+            schedule: record.schedule.clone(),
+            diagnostics: record.diagnostics.clone(),
+            fallback: record.fallback,
+        }
+    }
+}
+
 /// Options of [`interpret_file_with`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct InterpretOptions {
@@ -1222,13 +1235,7 @@ pub async fn interpret_file_with(
         } else {
             summary.accepted_first += 1;
         }
-        let output = InterpretOutput {
-            id: id.clone(),
-            behaviors: record.behaviours.clone(),
-            schedule: record.schedule.clone(),
-            diagnostics: record.diagnostics.clone(),
-            fallback: record.fallback,
-        };
+        let output = InterpretOutput::from_record(id.clone(), record);
         predictions.push_str(&serde_json::to_string(&output).expect("outputs serialize"));
         predictions.push('\n');
         if options.records.is_some() {

@@ -7,9 +7,10 @@
 //! test, not an interpreter.
 
 use std::sync::Arc;
+use std::time::Duration;
 
 use point_llm_client::oracle::{Intent, RoadContext, expand_intents};
-use point_llm_client::pipeline::{Interpreter, LlmInterpreter};
+use point_llm_client::pipeline::{Interpreter, LlmInterpreter, RequestOptions};
 use point_llm_client::{LocalBackend, LocalConfig};
 use point_schedule_dsl::{Context, check};
 
@@ -21,8 +22,10 @@ async fn local_model_gives_a_checked_schedule_back() {
         return;
     }
     let config = LocalConfig {
-        // The system prompt with its compiled examples is about 3k tokens.
+        // The system prompt with its compiled examples is about 3k tokens, and processing
+        // it on 2 busy cores can take minutes.
         ctx_size: 8192,
+        request_timeout: Duration::from_secs(900),
         ..LocalConfig::from_env()
     };
     let backend = Arc::new(
@@ -30,7 +33,10 @@ async fn local_model_gives_a_checked_schedule_back() {
             .await
             .unwrap_or_else(|e| panic!("{e}")),
     );
-    let interpreter = LlmInterpreter::new(backend);
+    let interpreter = LlmInterpreter::new(backend).with_options(RequestOptions {
+        max_tokens: 1024,
+        ..RequestOptions::default()
+    });
     let ctx = Context::road(3, 1, 27.78, 30.0).with_ego_speed(20.0);
 
     let record = interpreter
@@ -50,7 +56,9 @@ async fn local_model_gives_a_checked_schedule_back() {
             call.kind,
             call.finish_reason,
             call.latency_ms,
-            call.reply.as_deref().map(|r| r.chars().take(300).collect::<String>()),
+            call.reply
+                .as_deref()
+                .map(|r| r.chars().take(300).collect::<String>()),
             call.failure.as_ref().map(|f| &f.message)
         );
     }
@@ -74,7 +82,10 @@ async fn local_model_gives_a_checked_schedule_back() {
     if sample == 0 {
         return;
     }
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/point/instructions.jsonl");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/point/instructions.jsonl"
+    );
     let text = std::fs::read_to_string(path).unwrap();
     let road = RoadContext {
         lane_count: 3,

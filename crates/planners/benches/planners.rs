@@ -4,20 +4,20 @@
 //! For every scene two criterion benchmarks run: `plan/<scene>` times the
 //! whole `PlannerStack::plan` call, `solve/<scene>` reports only the time
 //! Clarabel spent in `solve()` during those calls (its own timer, summed
-//! over the call's QPs). A summary table with medians over 2000 calls,
-//! the overhead ratio plan/solve, and the cost of Clarabel's default
-//! settings against the tuned ones is printed first.
+//! over the call's QPs). A summary table is printed first: medians over
+//! 2000 calls of the wall time, the thread CPU time (which the 2 shared
+//! cores' other load does not inflate), the Clarabel solve time and the
+//! overhead ratio wall/solve, and the same call with Clarabel's default
+//! settings, for the cost of the tuning.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use point_planners::{
-    PlannerCommand, PlannerConfig, PlannerStack, PlanningInput, SolverSettings,
-};
+use point_planners::{PlannerCommand, PlannerConfig, PlannerStack, PlanningInput, SolverSettings};
 use point_sim::lane_graph::{road_from_reference, straight_road};
 use point_sim::polyline::Polyline;
 use point_sim::scenario::FORMAT_VERSION;
 use point_sim::{
-    AgentKind, AgentPolicy, AgentSpec, AgentState, EgoSpec, EgoState, LaneGraph, LaneId,
-    MapSpec, Observation, Pose, Recording, Scenario, SceneGraph, Simulation, TrafficMode, Vec2,
+    AgentKind, AgentPolicy, AgentSpec, AgentState, EgoSpec, EgoState, LaneGraph, LaneId, MapSpec,
+    Observation, Pose, Recording, Scenario, SceneGraph, Simulation, TrafficMode, Vec2,
     VehicleParams,
 };
 use std::collections::BTreeMap;
@@ -108,7 +108,10 @@ fn scenes() -> Vec<Scene> {
     let on_curve = {
         let map = LaneGraph::new(curve()).expect("valid");
         let p = map.lane(LaneId(0)).centerline.pose_at(100.0);
-        EgoState::at(p, 15.0)
+        let mut ego = EgoState::at(p, 15.0);
+        // Steering for the 200 m radius, as when driving it.
+        ego.steer = (EGO.wheelbase / 200.0f64).atan();
+        ego
     };
     let centre = 100.0 + EGO.rear_axle_to_center;
     vec![
@@ -124,7 +127,12 @@ fn scenes() -> Vec<Scene> {
             "change_left",
             straight(),
             mid,
-            move |m| vec![car(1, m, 2, centre + 40.0, 15.0), car(2, m, 2, centre - 40.0, 15.0)],
+            move |m| {
+                vec![
+                    car(1, m, 2, centre + 40.0, 15.0),
+                    car(2, m, 2, centre - 40.0, 15.0),
+                ]
+            },
             PlannerCommand::ChangeLeft { target_speed: None },
             true,
         ),
@@ -193,9 +201,32 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median wall time per call and median Clarabel time per call (µs), and
-/// the QPs per call.
-fn measure(settings: SolverSettings, s: &Scene, calls: usize) -> (f64, f64, u32, u32) {
+/// CPU time of the calling thread (s): unlike wall time it does not count
+/// the time other processes hold the core.
+fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Medians over `calls` planning calls.
+struct Figures {
+    /// Wall time per call (µs).
+    wall: f64,
+    /// Thread CPU time per call (µs).
+    cpu: f64,
+    /// Clarabel `solve()` wall time per call (µs).
+    solve: f64,
+    /// QPs and interior-point iterations per call.
+    qps: u32,
+    iterations: u32,
+}
+
+fn measure(settings: SolverSettings, s: &Scene, calls: usize) -> Figures {
     let mut stack = PlannerStack::new(PlannerConfig {
         solver: settings,
         ..PlannerConfig::default()
@@ -205,39 +236,60 @@ fn measure(settings: SolverSettings, s: &Scene, calls: usize) -> (f64, f64, u32,
     }
     stack.take_solve_seconds();
     let mut wall = Vec::with_capacity(calls);
+    let mut cpu = Vec::with_capacity(calls);
     let mut solve = Vec::with_capacity(calls);
-    let mut qps = 0;
-    let mut iters = 0;
+    let (mut qps, mut iterations) = (0, 0);
     for _ in 0..calls {
+        let c0 = thread_cpu_seconds();
         let t = Instant::now();
         let plan = black_box(call(&mut stack, s));
         wall.push(t.elapsed().as_secs_f64() * 1e6);
+        cpu.push((thread_cpu_seconds() - c0) * 1e6);
         solve.push(stack.take_solve_seconds() * 1e6);
         qps = plan.info.qp_solves;
-        iters = plan.info.qp_iterations;
-        assert!(plan.info.qp_failures.is_empty(), "{}: {:?}", s.name, plan.info.qp_failures);
+        iterations = plan.info.qp_iterations;
+        assert!(
+            plan.info.qp_failures.is_empty(),
+            "{}: {:?}",
+            s.name,
+            plan.info.qp_failures
+        );
     }
-    (median(&mut wall), median(&mut solve), qps, iters)
+    Figures {
+        wall: median(&mut wall),
+        cpu: median(&mut cpu),
+        solve: median(&mut solve),
+        qps,
+        iterations,
+    }
 }
 
 fn summary(scenes: &[Scene]) {
     println!(
-        "\n{:<22} {:>4} {:>6} {:>9} {:>9} {:>10} {:>15}",
-        "planner call", "QPs", "iters", "plan µs", "solve µs", "plan/solve", "default plan µs"
+        "\n{:<22} {:>4} {:>5} {:>9} {:>9} {:>9} {:>10} | {:>17}",
+        "planner call",
+        "QPs",
+        "iters",
+        "wall µs",
+        "cpu µs",
+        "solve µs",
+        "wall/solve",
+        "Clarabel defaults"
     );
     for s in scenes {
-        let (wall, solve, qps, iters) = measure(SolverSettings::TUNED, s, 2000);
-        let (wall_d, _, _, iters_d) = measure(SolverSettings::CLARABEL_DEFAULT, s, 500);
+        let t = measure(SolverSettings::TUNED, s, 2000);
+        let d = measure(SolverSettings::CLARABEL_DEFAULT, s, 500);
         println!(
-            "{:<22} {:>4} {:>6} {:>9.1} {:>9.1} {:>9.2}x {:>9.1} ({} it)",
+            "{:<22} {:>4} {:>5} {:>9.1} {:>9.1} {:>9.1} {:>9.2}x | {:>7.1} µs {:>3} it",
             s.name,
-            qps,
-            iters,
-            wall,
-            solve,
-            wall / solve,
-            wall_d,
-            iters_d
+            t.qps,
+            t.iterations,
+            t.wall,
+            t.cpu,
+            t.solve,
+            t.wall / t.solve,
+            d.wall,
+            d.iterations
         );
     }
     println!();
@@ -245,57 +297,6 @@ fn summary(scenes: &[Scene]) {
 
 fn bench(c: &mut Criterion) {
     let scenes = scenes();
-    if std::env::var("MICRO").is_ok() {
-        use point_planners::lateral::{LateralConfig, LateralInput, LateralQp};
-        use point_planners::longitudinal::{LongitudinalConfig, LongitudinalInput, LongitudinalQp};
-        let mut lat = LateralQp::new(LateralConfig::default(), 40, 0.1, &SolverSettings::TUNED).unwrap();
-        let mut lon = LongitudinalQp::new(LongitudinalConfig::default(), 40, 0.1, &SolverSettings::TUNED).unwrap();
-        for (name, d0) in [("centred", 0.0), ("change", -3.5)] {
-            let mut t = Vec::new();
-            let mut it = 0;
-            for _ in 0..2000 {
-                let inp = LateralInput { initial: [d0, 0.0, 0.0], d_ref: &[0.0; 40], lower: &[-3.9; 40], upper: &[0.4; 40], speed: &[15.0; 40], ref_accel: &[0.0; 41] };
-                let st = Instant::now();
-                black_box(lat.solve(&inp).unwrap());
-                t.push(st.elapsed().as_secs_f64() * 1e6);
-                it = lat.call_stats().iterations;
-            }
-            println!("lateral {name}: {:.1} µs, {} solves, {it} it", median(&mut t), lat.call_stats().solves);
-        }
-        for (rho, lead) in [(1e4, true), (1e3, true), (1e2, true), (1e4, false)] {
-            let mut lon = LongitudinalQp::new(LongitudinalConfig { slack_penalty: rho, ..LongitudinalConfig::default() }, 40, 0.1, &SolverSettings::TUNED).unwrap();
-            let mut t = Vec::new();
-            let mut it = 0;
-            for _ in 0..2000 {
-                let inp = LongitudinalInput { v0: 15.0, a0: 0.0, v_ref: &[15.0; 40], v_max: &[15.0; 40], a_max: 2.0, brake: 4.0, headway: 1.5, lead: lead.then_some(point_planners::longitudinal::Forecast { gap: 30.0, speed: 12.0 }), front: None, rear: None, stop: None };
-                let st = Instant::now();
-                black_box(lon.solve(&inp).unwrap());
-                t.push(st.elapsed().as_secs_f64() * 1e6);
-                it = lon.call_stats().iterations;
-            }
-            println!("longitudinal rho {rho} lead {lead}: {:.1} µs, {} solves, {it} it", median(&mut t), lon.call_stats().solves);
-        }
-        let _ = &mut lon;
-        return;
-    }
-    if std::env::var("VARIANTS").is_ok() {
-        let variants = [
-            ("tuned", SolverSettings::TUNED),
-            ("tol1e-5", SolverSettings { tol: 1e-5, ..SolverSettings::TUNED }),
-            ("noequil", SolverSettings { equilibrate: false, ..SolverSettings::TUNED }),
-            ("noequil+1e-5", SolverSettings { equilibrate: false, tol: 1e-5, ..SolverSettings::TUNED }),
-            ("ir-on", SolverSettings { iterative_refinement: true, ..SolverSettings::TUNED }),
-        ];
-        for s in &scenes {
-            let mut line = format!("{:<22}", s.name);
-            for (n, v) in variants {
-                let (w, _, _, it) = measure(v, s, 600);
-                line += &format!(" {n}: {w:7.1} ({it:2})");
-            }
-            println!("{line}");
-        }
-        return;
-    }
     summary(&scenes);
     for s in &scenes {
         let mut stack = PlannerStack::new(PlannerConfig::default());

@@ -202,8 +202,10 @@ mod tests {
         c.lateral.max_accel = f64::NAN;
         let e = c.validate().unwrap_err();
         assert!(e.to_string().contains("lateral.max_accel"), "{e}");
-        let mut c = PlannerConfig::default();
-        c.steps = 3;
+        let c = PlannerConfig {
+            steps: 3,
+            ..PlannerConfig::default()
+        };
         assert!(c.validate().unwrap_err().to_string().contains("steps"));
     }
 }

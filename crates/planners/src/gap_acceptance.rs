@@ -93,8 +93,18 @@ impl GapAcceptanceConfig {
                 _ => Ok(()),
             }
         };
-        check(target.lead.as_ref(), "front", self.min_front_gap, self.min_front_ttc)?;
-        check(target.rear.as_ref(), "rear", self.min_rear_gap, self.min_rear_ttc)
+        check(
+            target.lead.as_ref(),
+            "front",
+            self.min_front_gap,
+            self.min_front_ttc,
+        )?;
+        check(
+            target.rear.as_ref(),
+            "rear",
+            self.min_rear_gap,
+            self.min_rear_ttc,
+        )
     }
 
     /// Judges the QP's gap-row slacks; `Err` says which rows are infeasible.

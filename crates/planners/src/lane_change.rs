@@ -113,7 +113,10 @@ impl LaneChange {
             match self.phase {
                 ChangePhase::Waiting => {
                     self.original = Some(lane);
-                    let Some(view) = input.scene.lane(self.side).filter(|_| self.side != LaneSlot::Current)
+                    let Some(view) = input
+                        .scene
+                        .lane(self.side)
+                        .filter(|_| self.side != LaneSlot::Current)
                     else {
                         let note = format!("no {} lane", self.side_name());
                         return self.keep(core, input, lane, None, target_v, note, info);
@@ -122,7 +125,8 @@ impl LaneChange {
                     if let Err(why) = core.cfg.gap.screen(view, Strictness::Accept) {
                         return self.keep(core, input, lane, None, target_v, why, info);
                     }
-                    let motion = self.change_motion(core, input, view.lane, lane, target_v, &mut info);
+                    let motion =
+                        self.change_motion(core, input, view.lane, lane, target_v, &mut info);
                     let verdict = if motion.speed_solved {
                         core.cfg.gap.judge(&motion.speed.slacks, Strictness::Accept)
                     } else {
@@ -153,8 +157,13 @@ impl LaneChange {
                             self.abort(why);
                             continue;
                         }
-                        let motion = self.change_motion(core, input, target, original, target_v, &mut info);
-                        if let Err(why) = core.cfg.gap.judge(&motion.speed.slacks, Strictness::Continue) {
+                        let motion =
+                            self.change_motion(core, input, target, original, target_v, &mut info);
+                        if let Err(why) = core
+                            .cfg
+                            .gap
+                            .judge(&motion.speed.slacks, Strictness::Continue)
+                        {
                             self.abort(why);
                             continue;
                         }
@@ -167,7 +176,8 @@ impl LaneChange {
                     }
                     let req = lane_keep::keep_request(core, target_v, headway);
                     let extra = (!done).then_some(original);
-                    let motion = lane_keep::plan_in_lane(core, input, target, req, extra, &mut info);
+                    let motion =
+                        lane_keep::plan_in_lane(core, input, target, req, extra, &mut info);
                     let status = if done {
                         PlannerStatus::Done
                     } else {
@@ -200,7 +210,15 @@ impl LaneChange {
             }
         }
         // Unreachable in practice; keep lane rather than panic.
-        self.keep(core, input, lane, None, target_v, "lane change undecided".into(), info)
+        self.keep(
+            core,
+            input,
+            lane,
+            None,
+            target_v,
+            "lane change undecided".into(),
+            info,
+        )
     }
 
     fn abort(&mut self, why: String) {
@@ -214,7 +232,8 @@ impl LaneChange {
     fn centred(&self, core: &Core, input: &PlanningInput<'_>, path: &ReferencePath) -> bool {
         let centre = input.observation.ego.center(input.vehicle);
         let f = path.to_frenet(&centre);
-        f.d.abs() < core.cfg.change_done_offset && f.heading_error.abs() < core.cfg.change_done_heading
+        f.d.abs() < core.cfg.change_done_offset
+            && f.heading_error.abs() < core.cfg.change_done_heading
     }
 
     /// Keeps `lane` (corridor joined with `extra` if given), status Blocked.

@@ -36,7 +36,7 @@
 //! v̄ₖ = vₖ tan θ_max + ε couples the lateral motion to the planned speed vₖ:
 //! a slow vehicle cannot move sideways fast.
 
-use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings};
+use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings, check_positive};
 use crate::row_groups::{ActiveGroups, CallStats};
 use serde::{Deserialize, Serialize};
 
@@ -173,7 +173,10 @@ impl std::fmt::Debug for LateralQp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LateralQp")
             .field("steps", &self.steps)
-            .field("built", &self.instances.iter().filter(|i| i.is_some()).count())
+            .field(
+                "built",
+                &self.instances.iter().filter(|i| i.is_some()).count(),
+            )
             .field("stats", &self.stats)
             .finish()
     }
@@ -188,6 +191,12 @@ impl LateralQp {
         dt: f64,
         settings: &SolverSettings,
     ) -> Result<Self, QpError> {
+        check_positive(&[
+            ("dt", dt),
+            ("max_accel", cfg.max_accel),
+            ("max_jerk", cfg.max_jerk),
+            ("steps", steps as f64),
+        ])?;
         let mut me = Self {
             cfg,
             steps,
@@ -326,14 +335,17 @@ impl LateralQp {
     fn solve_groups(&mut self, input: &LateralInput<'_>) -> Result<LateralPlan, QpError> {
         let n = self.steps;
         let cfg = self.cfg;
-        assert!(
-            input.d_ref.len() == n
-                && input.lower.len() == n
-                && input.upper.len() == n
-                && input.speed.len() == n
-                && input.ref_accel.len() == n + 1,
-            "lateral input slices must have one value per step"
-        );
+        if !(input.d_ref.len() == n
+            && input.lower.len() == n
+            && input.upper.len() == n
+            && input.speed.len() == n
+            && input.ref_accel.len() == n + 1)
+        {
+            return Err(QpError::Input(format!(
+                "lateral input needs {n} values per step slice and {} reference accelerations",
+                n + 1
+            )));
+        }
         let [d0, v0, a0] = input.initial;
         let a0 = a0.clamp(-cfg.max_accel, cfg.max_accel);
         // Lateral speed reachable before d̈ can be brought to zero.
@@ -488,6 +500,41 @@ mod tests {
             .unwrap();
         assert!(plan.corridor_slack > 1.0, "{}", plan.corridor_slack);
         assert!(*plan.d.last().unwrap() < 0.4 + plan.corridor_slack);
+    }
+
+    #[test]
+    fn bad_configuration_and_input_are_errors() {
+        let cfg = LateralConfig {
+            max_accel: f64::NAN,
+            ..LateralConfig::default()
+        };
+        assert!(matches!(
+            LateralQp::new(cfg, 40, 0.1, &SolverSettings::TUNED),
+            Err(QpError::Input(_))
+        ));
+        let err = qp()
+            .solve(&LateralInput {
+                initial: [0.0; 3],
+                d_ref: &[0.0; 10],
+                lower: &[-0.4; 40],
+                upper: &[0.4; 40],
+                speed: &[15.0; 40],
+                ref_accel: &[0.0; 41],
+            })
+            .unwrap_err();
+        assert!(matches!(err, QpError::Input(_)), "{err}");
+        // NaN data never reaches Clarabel.
+        let err = qp()
+            .solve(&LateralInput {
+                initial: [f64::NAN, 0.0, 0.0],
+                d_ref: &[0.0; 40],
+                lower: &[-0.4; 40],
+                upper: &[0.4; 40],
+                speed: &[15.0; 40],
+                ref_accel: &[0.0; 41],
+            })
+            .unwrap_err();
+        assert_eq!(err.short_name(), "NonFiniteData");
     }
 
     #[test]

@@ -24,7 +24,7 @@ pub mod stack;
 
 pub use command::{PlannerCommand, PlannerKind, PlannerStatus};
 pub use config::PlannerConfig;
+pub use input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
 pub use lane_change::ChangePhase;
 pub use qp::SolverSettings;
 pub use stack::PlannerStack;
-pub use input::{EgoPlanner, Plan, PlanInfo, PlanningInput};

@@ -31,7 +31,7 @@
 //! unbounded are left out, so one Clarabel solver is kept per combination
 //! of groups, each built on first use and then reused.
 
-use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings};
+use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings, check_positive};
 use crate::row_groups::{ActiveGroups, CallStats};
 use crate::speed_profile;
 use serde::{Deserialize, Serialize};
@@ -192,10 +192,11 @@ struct Instance {
     headway: f64,
 }
 
-/// The longitudinal QPs, one per combination of gap-row groups and
-/// optional bound groups (v ≥ 0, a ≥ −brake, a ≤ a_max and the jerk
-/// bounds, each added when the solution needs it; see
+/// The longitudinal QPs, one per combination of row groups — the gap-row
+/// groups of the vehicles present and the bound groups v ≥ 0, a ≥ −brake,
+/// a ≤ a_max and |j| ≤ j_max — each added when the solution needs it (see
 /// [`crate::row_groups`]), built lazily. The speed cap v ≤ v̄ is always in.
+/// A gap group left out because its rows hold has zero slack: feasible.
 pub struct LongitudinalQp {
     cfg: LongitudinalConfig,
     steps: usize,
@@ -229,13 +230,20 @@ impl LongitudinalQp {
         dt: f64,
         settings: &SolverSettings,
     ) -> Result<Self, QpError> {
+        check_positive(&[
+            ("dt", dt),
+            ("max_accel", cfg.max_accel),
+            ("max_brake", cfg.max_brake),
+            ("max_jerk", cfg.max_jerk),
+            ("steps", steps as f64),
+        ])?;
         let mut me = Self {
             cfg,
             steps,
             dt,
             settings: *settings,
             instances: (0..256).map(|_| None).collect(),
-            active: ActiveGroups::new(4),
+            active: ActiveGroups::new(8),
             stats: CallStats::default(),
         };
         me.instance(VMIN | AMIN | AMAX | JERK)?;
@@ -358,10 +366,9 @@ impl LongitudinalQp {
                             1.0,
                         ),
                         Group::Rear => b.add_le(&[(s(k), -1.0), (sigma, -1.0)], 1.0),
-                        Group::Stop => b.add_le(
-                            &[(s(k), 1.0), (v(k), cfg.stop_headway), (sigma, -1.0)],
-                            1.0,
-                        ),
+                        Group::Stop => {
+                            b.add_le(&[(s(k), 1.0), (v(k), cfg.stop_headway), (sigma, -1.0)], 1.0)
+                        }
                     }
                 })
                 .collect();
@@ -400,39 +407,68 @@ impl LongitudinalQp {
 
     fn solve_groups(&mut self, input: &LongitudinalInput<'_>) -> Result<SpeedPlan, QpError> {
         let (n, dt) = (self.steps, self.dt);
-        assert!(
-            input.v_ref.len() == n && input.v_max.len() == n,
-            "longitudinal input slices must have one value per step"
-        );
+        if input.v_ref.len() != n || input.v_max.len() != n {
+            return Err(QpError::Input(format!(
+                "longitudinal input needs {n} values per step slice"
+            )));
+        }
         let cfg = self.cfg;
-        let a_max = input.a_max.clamp(0.0, cfg.max_accel);
-        let brake = input.brake.clamp(0.1, cfg.max_brake);
-        let (v0, a0) = speed_profile::feasible_start(input.v0, input.a0, a_max, brake, cfg.max_jerk);
+        // NaN limits fall back to the configured ones.
+        let a_max = if input.a_max.is_nan() {
+            cfg.max_accel
+        } else {
+            input.a_max
+        };
+        let a_max = a_max.clamp(0.0, cfg.max_accel);
+        let brake = if input.brake.is_nan() {
+            cfg.max_brake
+        } else {
+            input.brake
+        };
+        let brake = brake.clamp(cfg.max_brake.min(0.1), cfg.max_brake);
+        let (v0, a0) =
+            speed_profile::feasible_start(input.v0, input.a0, a_max, brake, cfg.max_jerk);
         // Fastest jerk-limited braking from (v0, a0): the speed cap must not
         // be tighter than what braking can reach, or the QP has no solution.
         let envelope = speed_profile::braking(v0, a0, brake, cfg.max_jerk, n, dt);
         let caps: Vec<f64> = (1..=n)
             .map(|k| input.v_max[k - 1].max(0.0).max(envelope.v[k] + 1e-3))
             .collect();
-        let mut gap_mask = 0usize;
-        for (g, present) in [
-            (Group::Lead, input.lead.is_some()),
-            (Group::Front, input.front.is_some()),
-            (Group::Rear, input.rear.is_some()),
-            (Group::Stop, input.stop.is_some()),
-        ] {
-            if present {
-                gap_mask |= 1 << g as usize;
-            }
-        }
         let ramp: Vec<f64> = (1..=n)
             .map(|k| self.ramped_headway(input.headway, k as f64 * dt))
             .collect();
-        // Optional groups, in ActiveGroups' bit order: VMIN, AMIN, AMAX, JERK
-        // = bits 0..3 (bits 4..7 of the instance mask).
-        let mut optional = self.active.start_mask(0) as usize;
+        // Right-hand sides of the gap rows present, per group, k = 1..N, and
+        // each row's coefficient on vₖ.
+        let g_min = cfg.min_gap;
+        let mut rhs: [Option<Vec<f64>>; 4] = [None, None, None, None];
+        for (g, fc) in [
+            (Group::Lead, input.lead),
+            (Group::Front, input.front),
+            (Group::Rear, input.rear),
+        ] {
+            rhs[g as usize] = fc.map(|fc| {
+                (1..=n)
+                    .map(|k| {
+                        let t = k as f64 * dt;
+                        match g {
+                            Group::Rear => {
+                                fc.gap - fc.speed * t - g_min - cfg.change_headway * fc.speed
+                            }
+                            _ => fc.gap + fc.speed.max(0.0) * t - g_min,
+                        }
+                    })
+                    .collect()
+            });
+        }
+        rhs[Group::Stop as usize] = input.stop.map(|stop| vec![stop; n]);
+        let present = Group::ALL
+            .into_iter()
+            .filter(|g| rhs[*g as usize].is_some())
+            .fold(0usize, |m, g| m | (1 << g as usize));
+        // Every group is optional: gap groups (bits 0..3, only when present)
+        // and the bound groups VMIN, AMIN, AMAX, JERK (bits 4..7).
+        let mut mask = self.active.start_mask(0) as usize & (present | 0xF0);
         loop {
-            let mask = gap_mask | (optional << 4);
             let inst = self.instance(mask)?;
             let qp = &mut inst.qp;
             qp.set_b(inst.init_rows[0], 0.0);
@@ -449,38 +485,21 @@ impl LongitudinalQp {
                     qp.set_b(rows[i], brake);
                 }
             }
-            if let Some((rows, _)) = &inst.groups[Group::Lead as usize] {
-                if inst.headway != input.headway {
-                    for (i, r) in rows.iter().enumerate() {
-                        qp.set_a(*r, n + 1 + i + 1, ramp[i])?;
-                    }
-                    inst.headway = input.headway;
-                }
-            }
-            let g_min = cfg.min_gap;
-            for (g, fc) in [
-                (Group::Lead, input.lead),
-                (Group::Front, input.front),
-                (Group::Rear, input.rear),
-            ] {
-                let (Some(fc), Some((rows, _))) = (fc, &inst.groups[g as usize]) else {
-                    continue;
-                };
-                for (i, r) in rows.iter().enumerate() {
-                    let t = (i + 1) as f64 * dt;
-                    let rhs = match g {
-                        Group::Rear => {
-                            fc.gap - fc.speed * t - g_min - cfg.change_headway * fc.speed
-                        }
-                        _ => fc.gap + fc.speed.max(0.0) * t - g_min,
-                    };
-                    qp.set_b(*r, rhs);
-                }
-            }
-            if let (Some(stop), Some((rows, _))) = (input.stop, &inst.groups[Group::Stop as usize])
+            if let Some((rows, _)) = &inst.groups[Group::Lead as usize]
+                && inst.headway != input.headway
             {
-                for r in rows {
-                    qp.set_b(*r, stop);
+                for (i, r) in rows.iter().enumerate() {
+                    qp.set_a(*r, n + 1 + i + 1, ramp[i])?;
+                }
+                inst.headway = input.headway;
+            }
+            for g in Group::ALL {
+                if let (Some(values), Some((rows, _))) =
+                    (&rhs[g as usize], &inst.groups[g as usize])
+                {
+                    for (r, b) in rows.iter().zip(values) {
+                        qp.set_b(*r, *b);
+                    }
                 }
             }
             let result = qp.solve().map(|x| x.to_vec());
@@ -492,25 +511,42 @@ impl LongitudinalQp {
                 .collect();
             self.stats.add(&st);
             let x = result?;
+            // Rows left out that the solution violates.
             let mut violated = 0usize;
             for k in 1..=n {
-                if optional & 1 == 0 && x[n + 1 + k] < -CHECK_TOL {
-                    violated |= 1;
+                let i = k - 1;
+                let (sk, vk, ak) = (x[k], x[n + 1 + k], x[2 * (n + 1) + k]);
+                let lhs = |g: Group| match g {
+                    Group::Lead => sk + ramp[i] * vk,
+                    Group::Front => sk + cfg.change_headway * vk,
+                    Group::Rear => -sk,
+                    Group::Stop => sk + cfg.stop_headway * vk,
+                };
+                for g in Group::ALL {
+                    let bit = 1 << g as usize;
+                    if mask & bit == 0
+                        && let Some(values) = &rhs[g as usize]
+                        && lhs(g) > values[i] + CHECK_TOL
+                    {
+                        violated |= bit;
+                    }
                 }
-                let acc = x[2 * (n + 1) + k];
-                if optional & 2 == 0 && acc < -brake - CHECK_TOL {
-                    violated |= 2;
+                if mask & VMIN == 0 && vk < -CHECK_TOL {
+                    violated |= VMIN;
                 }
-                if optional & 4 == 0 && acc > a_max + CHECK_TOL {
-                    violated |= 4;
+                if mask & AMIN == 0 && ak < -brake - CHECK_TOL {
+                    violated |= AMIN;
                 }
-                if optional & 8 == 0 && x[3 * (n + 1) + k - 1].abs() > cfg.max_jerk + CHECK_TOL {
-                    violated |= 8;
+                if mask & AMAX == 0 && ak > a_max + CHECK_TOL {
+                    violated |= AMAX;
+                }
+                if mask & JERK == 0 && x[3 * (n + 1) + i].abs() > cfg.max_jerk + CHECK_TOL {
+                    violated |= JERK;
                 }
             }
             if violated != 0 {
                 self.active.needed(violated as u32);
-                optional |= violated;
+                mask |= violated;
                 continue;
             }
             let slack = |g: Group| slack_index[g as usize].map_or(0.0, |i| x[i].max(0.0));
@@ -536,7 +572,13 @@ mod tests {
     const N: usize = 40;
 
     fn qp() -> LongitudinalQp {
-        LongitudinalQp::new(LongitudinalConfig::default(), N, 0.1, &SolverSettings::TUNED).unwrap()
+        LongitudinalQp::new(
+            LongitudinalConfig::default(),
+            N,
+            0.1,
+            &SolverSettings::TUNED,
+        )
+        .unwrap()
     }
 
     fn input<'a>(v_ref: &'a [f64], v_max: &'a [f64]) -> LongitudinalInput<'a> {
@@ -657,6 +699,11 @@ mod tests {
         inp.headway = 2.5;
         let long = qp.solve(&inp).unwrap();
         // A longer headway keeps the ego further back.
-        assert!(long.s[N] < short.s[N] - 1.0, "{} vs {}", long.s[N], short.s[N]);
+        assert!(
+            long.s[N] < short.s[N] - 1.0,
+            "{} vs {}",
+            long.s[N],
+            short.s[N]
+        );
     }
 }

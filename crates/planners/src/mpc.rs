@@ -8,6 +8,7 @@
 //! braking for the speed, holding the current offset for the path — so a
 //! trajectory is always returned.
 
+use crate::PlanInfo;
 use crate::frenet_trajectory;
 use crate::lateral::{LateralConfig, LateralInput, LateralPlan, LateralQp};
 use crate::longitudinal::{
@@ -16,8 +17,13 @@ use crate::longitudinal::{
 use crate::qp::{QpError, SolverSettings};
 use crate::reference::{FrenetState, ReferencePath};
 use crate::speed_profile;
-use crate::PlanInfo;
 use point_sim::{EgoState, Trajectory, VehicleParams};
+
+/// How far below the speed cap the speed reference stays (m/s).
+pub const CAP_MARGIN: f64 = 0.05;
+
+/// Factor on the stop headway τ_s for the stopping reference curve.
+pub const STOP_PROFILE_SLACK: f64 = 1.1;
 
 /// How the speed reference approaches the target.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -254,7 +260,9 @@ impl Mpc {
                 &cruise(rate),
                 dist,
                 decel,
-                self.longitudinal.config().stop_headway,
+                // Slightly slower than the stop rows sₖ + τ_s vₖ ≤ s_stop
+                // allow, so the optimum does not lie exactly on them.
+                self.longitudinal.config().stop_headway * STOP_PROFILE_SLACK,
                 dt,
             ),
         };
@@ -268,14 +276,19 @@ impl Mpc {
             .map(|(&ds, &r)| {
                 let s = fs.s + ds;
                 let limit = path.stretch_at(s).speed_limit;
-                let curve = speed_profile::curve_speed(
-                    path.line().curvature_at(s),
-                    self.curve_accel,
-                );
+                let curve =
+                    speed_profile::curve_speed(path.line().curvature_at(s), self.curve_accel);
                 req.target.max(r).min(limit).min(curve).min(req.extra_cap)
             })
             .collect();
-        let v_ref: Vec<f64> = v_ref.iter().zip(&v_max).map(|(r, m)| r.min(*m)).collect();
+        // The reference stays a little below the cap: an optimum lying
+        // exactly on the v ≤ v̄ rows (degenerate, zero multipliers) costs the
+        // interior-point method several extra iterations.
+        let v_ref: Vec<f64> = v_ref
+            .iter()
+            .zip(&v_max)
+            .map(|(r, m)| r.min(*m - CAP_MARGIN).max(0.0))
+            .collect();
         let input = LongitudinalInput {
             v0,
             a0: fs.s_ddot,
@@ -297,12 +310,21 @@ impl Mpc {
         match result {
             Ok(plan) => (plan, true),
             Err(e) => {
-                info.qp_failures.push(format!("longitudinal: {}", e.short_name()));
+                info.qp_failures
+                    .push(format!("longitudinal: {}", e.short_name()));
                 let cfg = self.longitudinal.config();
                 let brake = self.fallback_decel.min(cfg.max_brake);
-                let (v0, a0) =
-                    speed_profile::feasible_start(v0, fs.s_ddot, cfg.max_accel, brake, cfg.max_jerk);
-                (speed_profile::braking(v0, a0, brake, cfg.max_jerk, n, dt), false)
+                let (v0, a0) = speed_profile::feasible_start(
+                    v0,
+                    fs.s_ddot,
+                    cfg.max_accel,
+                    brake,
+                    cfg.max_jerk,
+                );
+                (
+                    speed_profile::braking(v0, a0, brake, cfg.max_jerk, n, dt),
+                    false,
+                )
             }
         }
     }
@@ -352,7 +374,8 @@ impl Mpc {
         match result {
             Ok(plan) => plan,
             Err(e) => {
-                info.qp_failures.push(format!("lateral: {}", e.short_name()));
+                info.qp_failures
+                    .push(format!("lateral: {}", e.short_name()));
                 LateralPlan::hold(fs.d, n)
             }
         }
@@ -372,7 +395,16 @@ impl Mpc {
         info: &mut PlanInfo,
     ) -> Motion {
         let (speed, speed_solved) = self.solve_speed(path, fs, speed_req, info);
-        self.finish(path, fs, t0, speed, speed_solved, lateral_req, vehicle, info)
+        self.finish(
+            path,
+            fs,
+            t0,
+            speed,
+            speed_solved,
+            lateral_req,
+            vehicle,
+            info,
+        )
     }
 
     /// Completes a step whose speed plan is already known (e.g. from a gap

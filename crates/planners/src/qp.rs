@@ -59,6 +59,10 @@ pub enum QpError {
     /// The solver stopped without a (nearly) optimal solution.
     #[error("QP not solved: {0:?}")]
     Status(SolverStatus),
+    /// The caller's data does not fit the problem (wrong lengths, limits
+    /// that are not positive finite numbers).
+    #[error("QP input: {0}")]
+    Input(String),
 }
 
 impl QpError {
@@ -70,6 +74,7 @@ impl QpError {
             QpError::NonFinite { .. } => "NonFiniteData".into(),
             QpError::NotInPattern { .. } => "NotInPattern".into(),
             QpError::Status(s) => format!("{s:?}"),
+            QpError::Input(_) => "BadInput".into(),
         }
     }
 }
@@ -125,6 +130,16 @@ impl SolverSettings {
             .iterative_refinement_enable(self.iterative_refinement)
             .build()
             .expect("every field has a valid value")
+    }
+}
+
+/// `Ok` when every `(name, value)` is a positive finite number.
+pub(crate) fn check_positive(values: &[(&str, f64)]) -> Result<(), QpError> {
+    match values.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+        Some((name, v)) => Err(QpError::Input(format!(
+            "{name} = {v} must be a positive finite number"
+        ))),
+        None => Ok(()),
     }
 }
 
@@ -446,10 +461,7 @@ fn find_entry(m: &CscMatrix<f64>, row: usize, col: usize) -> Option<usize> {
         return None;
     }
     let (lo, hi) = (m.colptr[col], m.colptr[col + 1]);
-    m.rowval[lo..hi]
-        .binary_search(&row)
-        .ok()
-        .map(|k| lo + k)
+    m.rowval[lo..hi].binary_search(&row).ok().map(|k| lo + k)
 }
 
 #[cfg(test)]
@@ -471,7 +483,10 @@ mod tests {
     fn solves_and_reuses_with_new_data() {
         let (mut qp, eq, le) = small();
         let x = qp.solve().unwrap().to_vec();
-        assert!((x[0] - 1.5).abs() < 1e-5 && (x[1] - 0.5).abs() < 1e-5, "{x:?}");
+        assert!(
+            (x[0] - 1.5).abs() < 1e-5 && (x[1] - 0.5).abs() < 1e-5,
+            "{x:?}"
+        );
         // Loosen the bound: the line optimum (2, 0) becomes feasible.
         qp.set_b(le, 5.0);
         let x = qp.solve().unwrap().to_vec();
@@ -481,12 +496,18 @@ mod tests {
         qp.set_b(eq, 4.0);
         qp.q_mut()[1] = -6.0;
         let x = qp.solve().unwrap().to_vec();
-        assert!((x[0] - 2.0).abs() < 1e-5 && (x[1] - 2.0).abs() < 1e-5, "{x:?}");
+        assert!(
+            (x[0] - 2.0).abs() < 1e-5 && (x[1] - 2.0).abs() < 1e-5,
+            "{x:?}"
+        );
         // Change a coefficient: 2x + y = 4 with targets (3, 3): minimise
         // (x−3)² + (4−2x−3)² → x = 1, y = 2.
         qp.set_a(eq, 0, 2.0).unwrap();
         let x = qp.solve().unwrap().to_vec();
-        assert!((x[0] - 1.0).abs() < 1e-5 && (x[1] - 2.0).abs() < 1e-5, "{x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-5 && (x[1] - 2.0).abs() < 1e-5,
+            "{x:?}"
+        );
         assert!(qp.stats().iterations > 0);
     }
 

@@ -92,7 +92,10 @@ impl ReferencePath {
             cur = lane;
         }
         let line = Polyline::new(points).unwrap_or_else(|_| first.centerline.clone());
-        if stretches.last().is_some_and(|s| s.s_end > line.length() + 1e-6) {
+        if stretches
+            .last()
+            .is_some_and(|s| s.s_end > line.length() + 1e-6)
+        {
             // The joined line was rejected: fall back to the first lane alone.
             stretches.truncate(1);
             dead_end = true;
@@ -320,7 +323,10 @@ mod tests {
         assert!((len - 200.0).abs() < 1e-9, "{len}");
         assert_eq!(cache.get(&map, LaneId(1), &[], 0.0, 60.0).lane(), LaneId(1));
         assert_eq!(cache.paths.len(), 2);
-        assert_eq!(cache.get(&map, LaneId(0), &[], 10.0, 60.0).lane(), LaneId(0));
+        assert_eq!(
+            cache.get(&map, LaneId(0), &[], 10.0, 60.0).lane(),
+            LaneId(0)
+        );
         assert_eq!(cache.paths.len(), 2);
     }
 }

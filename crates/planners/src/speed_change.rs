@@ -31,6 +31,9 @@ use crate::stack::Core;
 use crate::{Plan, PlanInfo, PlanningInput};
 use point_sim::{LaneId, Pose, Vec2};
 
+/// Share of the acceleration bound the Accelerate ramp uses.
+const RAMP_SHARE: f64 = 0.95;
+
 /// The state of one Accelerate or Decelerate episode.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SpeedChange {
@@ -40,7 +43,7 @@ pub struct SpeedChange {
 
 fn rate_or(x: f64, default: f64, max: f64) -> f64 {
     if x.is_finite() && x > 0.0 {
-        x.clamp(0.1, max)
+        x.clamp(0.1f64.min(max), max)
     } else {
         default.min(max)
     }
@@ -76,7 +79,11 @@ impl SpeedChange {
         let lon = *core.mpc.longitudinal_config();
         let accel = rate_or(accel, core.cfg.default_accel, lon.max_accel);
         let mut req = lane_keep::keep_request(core, goal, lon.headway);
-        req.profile = Profile::Ramp { rate: accel };
+        // The ramp runs a little under the bound, so the optimum does not sit
+        // exactly on the a ≤ a_max rows (which slows the solver down).
+        req.profile = Profile::Ramp {
+            rate: accel * RAMP_SHARE,
+        };
         req.accel = accel;
         let motion = lane_keep::plan_in_lane(core, input, lane, req, None, &mut info);
         let tol = core.cfg.speed_tolerance;
@@ -94,7 +101,8 @@ impl SpeedChange {
         let status = if self.done {
             PlannerStatus::Done
         } else if slow_leader && planned_end < goal - tol {
-            info.note.get_or_insert_with(|| "a slower leader holds the speed below the goal".into());
+            info.note
+                .get_or_insert_with(|| "a slower leader holds the speed below the goal".into());
             PlannerStatus::Blocked
         } else {
             PlannerStatus::Running

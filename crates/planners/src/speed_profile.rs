@@ -177,7 +177,10 @@ mod tests {
         let (_, a) = feasible_start(0.1, -3.0, 2.0, 4.0, 5.0);
         assert!((a + 0.9).abs() < 1e-12, "{a}");
         assert_eq!(feasible_start(10.0, 3.0, 2.0, 4.0, 5.0).1, 2.0);
-        assert_eq!(feasible_start(f64::NAN, f64::NAN, 2.0, 4.0, 5.0), (0.0, 0.0));
+        assert_eq!(
+            feasible_start(f64::NAN, f64::NAN, 2.0, 4.0, 5.0),
+            (0.0, 0.0)
+        );
     }
 
     #[test]

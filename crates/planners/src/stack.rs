@@ -154,7 +154,11 @@ impl PlannerStack {
     pub fn plan(&mut self, cmd: &PlannerCommand, input: &PlanningInput<'_>) -> Plan {
         let plan = self.dispatch(cmd, input);
         if let Ok(core) = &mut self.core {
-            let planned = plan.info.note.as_deref().is_none_or(|n| !n.starts_with(STOP_NOTE));
+            let planned = plan
+                .info
+                .note
+                .as_deref()
+                .is_none_or(|n| !n.starts_with(STOP_NOTE));
             core.mpc.remember(planned.then_some(&plan.trajectory));
         }
         plan
@@ -184,6 +188,25 @@ impl PlannerStack {
             Ok(core) => core,
             Err(e) => return stop_plan(&self.config, input, format!("{STOP_NOTE}{e}")),
         };
+        let ego = &input.observation.ego;
+        let finite = [
+            ego.pose.x,
+            ego.pose.y,
+            ego.pose.heading,
+            ego.v,
+            ego.a,
+            ego.steer,
+            input.observation.time,
+        ]
+        .iter()
+        .all(|x| x.is_finite());
+        if !finite {
+            return stop_plan(
+                &self.config,
+                input,
+                format!("{STOP_NOTE}ego state or time not finite"),
+            );
+        }
         let Some(lane) = input.scene.current.as_ref().map(|v| v.lane) else {
             return stop_plan(
                 &self.config,
@@ -344,6 +367,78 @@ mod tests {
             &PlannerCommand::ChangeLeft { target_speed: None },
             &PlannerCommand::ChangeRight { target_speed: None }
         ));
+    }
+
+    fn world(ego: point_sim::EgoState) -> (point_sim::LaneGraph, point_sim::Observation) {
+        let map =
+            point_sim::LaneGraph::new(point_sim::lane_graph::straight_road(2, 3.5, 300.0, 20.0))
+                .unwrap();
+        let obs = point_sim::Observation {
+            step: 0,
+            time: 0.0,
+            ego,
+            agents: vec![],
+        };
+        (map, obs)
+    }
+
+    fn plan_once(cmd: PlannerCommand, ego: point_sim::EgoState) -> Plan {
+        let (map, obs) = world(ego);
+        let vehicle = point_sim::VehicleParams::PACIFICA;
+        let scene = point_sim::SceneGraph::build(&map, &vehicle, &obs, &[]);
+        let input = PlanningInput {
+            map: &map,
+            vehicle: &vehicle,
+            observation: &obs,
+            scene: &scene,
+            route: &[],
+            expert: None,
+        };
+        PlannerStack::new(PlannerConfig::default()).plan(&cmd, &input)
+    }
+
+    #[test]
+    fn off_the_map_and_non_finite_states_stop_without_panicking() {
+        use point_sim::{EgoState, Pose};
+        let off = plan_once(
+            PlannerCommand::KEEP_LANE,
+            EgoState::at(Pose::new(50.0, 40.0, 0.0), 10.0),
+        );
+        assert_eq!(off.status, PlannerStatus::Blocked);
+        assert!(off.info.note.as_deref().unwrap().contains("off the map"));
+        assert_eq!(off.trajectory.points.len(), 41);
+        // Braking at 2 m/s² (after a 0.5 s jerk ramp) from 10 m/s: 2.5 m/s
+        // is left after 4 s.
+        let v_end = off.trajectory.points.last().unwrap().v;
+        assert!((v_end - 2.5).abs() < 1e-6, "{v_end}");
+        let mut ego = EgoState::at(Pose::new(50.0, 0.0, 0.0), 10.0);
+        ego.v = f64::NAN;
+        let nan = plan_once(PlannerCommand::KEEP_LANE, ego);
+        assert_eq!(nan.status, PlannerStatus::Blocked);
+        assert!(nan.info.note.as_deref().unwrap().contains("not finite"));
+        // Nonsense parameters are sanitized, not trusted.
+        let odd = plan_once(
+            PlannerCommand::Accelerate {
+                target_speed: f64::NAN,
+                accel: -3.0,
+            },
+            EgoState::at(Pose::new(50.0, 0.0, 0.0), 10.0),
+        );
+        assert!(odd.info.qp_failures.is_empty());
+        assert!(
+            odd.trajectory
+                .points
+                .iter()
+                .all(|p| p.v <= 20.0 && p.v >= 0.0)
+        );
+        assert!(odd.trajectory.points.iter().all(|p| p.pose.x.is_finite()));
+    }
+
+    /// The stack can drive an [`crate::EgoPlanner`], which must be `Send`.
+    #[test]
+    fn planner_stack_is_send() {
+        fn assert_send<T: Send>() {}
+        assert_send::<PlannerStack>();
     }
 
     #[test]

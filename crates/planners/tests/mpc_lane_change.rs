@@ -15,7 +15,9 @@
 
 mod mpc_common;
 
-use mpc_common::{EGO, centre_offset, cruising_car, drive, lateral_accel, min_clearance, scenario, scripted_car};
+use mpc_common::{
+    EGO, centre_offset, cruising_car, drive, lateral_accel, min_clearance, scenario, scripted_car,
+};
 use point_planners::{PlannerCommand, PlannerStatus};
 use point_sim::lane_graph::straight_road;
 use point_sim::{EgoState, LaneGraph, LaneId, Pose};
@@ -66,19 +68,33 @@ fn free_change(cmd: PlannerCommand, target: LaneId) {
     // Done is kept, and the ego stays in the target lane afterwards.
     let after: Vec<_> = log.iter().filter(|t| t.t >= done).collect();
     assert!(after.iter().all(|t| t.status() == PlannerStatus::Done));
-    assert!(after.iter().all(|t| t.scene.current.as_ref().unwrap().lane == target));
+    assert!(
+        after
+            .iter()
+            .all(|t| t.scene.current.as_ref().unwrap().lane == target)
+    );
     // Never Blocked on a free road.
     assert!(log.iter().all(|t| t.status() != PlannerStatus::Blocked));
 }
 
 #[test]
 fn free_left_change_completes_smoothly() {
-    free_change(PlannerCommand::ChangeLeft { target_speed: Some(V) }, LaneId(2));
+    free_change(
+        PlannerCommand::ChangeLeft {
+            target_speed: Some(V),
+        },
+        LaneId(2),
+    );
 }
 
 #[test]
 fn free_right_change_completes_smoothly() {
-    free_change(PlannerCommand::ChangeRight { target_speed: Some(V) }, LaneId(0));
+    free_change(
+        PlannerCommand::ChangeRight {
+            target_speed: Some(V),
+        },
+        LaneId(0),
+    );
 }
 
 #[test]
@@ -87,8 +103,14 @@ fn blocked_change_waits_for_the_car_alongside_to_pass() {
     // A car in lane 2 level with the ego's box centre, 3 m/s faster.
     let centre_s = EGO_X + EGO.rear_axle_to_center;
     let car = cruising_car(9, &map, LaneId(2), centre_s, V + 3.0, 300);
-    let cmd = PlannerCommand::ChangeLeft { target_speed: Some(V) };
-    let (log, sim) = drive(scenario(spec, ego_in(1), vec![car], 30.0), 250, |_, _, _| cmd);
+    let cmd = PlannerCommand::ChangeLeft {
+        target_speed: Some(V),
+    };
+    let (log, sim) = drive(
+        scenario(spec, ego_in(1), vec![car], 30.0),
+        250,
+        |_, _, _| cmd,
+    );
     let blocked: Vec<_> = log
         .iter()
         .take_while(|t| t.status() == PlannerStatus::Blocked)
@@ -114,13 +136,19 @@ fn blocked_change_waits_for_the_car_alongside_to_pass() {
     // Alongside: the gap is negative, the planner waits in lane. The car
     // needs (5.176/2 + 4.8/2 + 3 m) / 3 m/s ≈ 2.7 s to clear a 3 m gap.
     assert!(blocked.len() >= 25, "blocked only {} ticks", blocked.len());
-    assert!(blocked.iter().all(|t| t.scene.current.as_ref().unwrap().lane == LaneId(1)));
-    assert!(max_drift < 0.1, "drifted {max_drift} m while blocked");
     assert!(
         blocked
             .iter()
-            .all(|t| t.plan.info.note.as_deref().is_some_and(|n| n.contains("gap unsafe")))
+            .all(|t| t.scene.current.as_ref().unwrap().lane == LaneId(1))
     );
+    assert!(max_drift < 0.1, "drifted {max_drift} m while blocked");
+    assert!(blocked.iter().all(|t| {
+        t.plan
+            .info
+            .note
+            .as_deref()
+            .is_some_and(|n| n.contains("gap unsafe"))
+    }));
     assert!(start_gap >= 3.0, "started with a gap of {start_gap} m");
     let done = done.expect("the change completes after the car passed");
     assert!(done - first_move as f64 * 0.1 <= 7.0);
@@ -145,12 +173,28 @@ fn change_aborts_when_the_gap_closes_before_crossing() {
         let s = s0 + V * t + 0.5 * 6.0 * tb * tb + 6.0 * tb * (t1 - tb);
         (s, V + 6.0 * tb)
     });
-    let cmd = PlannerCommand::ChangeLeft { target_speed: Some(V) };
-    let (log, sim) = drive(scenario(spec, ego_in(1), vec![car], 20.0), 150, |_, _, _| cmd);
-    assert_eq!(log[0].status(), PlannerStatus::Running, "gap accepted at first");
+    let cmd = PlannerCommand::ChangeLeft {
+        target_speed: Some(V),
+    };
+    let (log, sim) = drive(
+        scenario(spec, ego_in(1), vec![car], 20.0),
+        150,
+        |_, _, _| cmd,
+    );
+    assert_eq!(
+        log[0].status(),
+        PlannerStatus::Running,
+        "gap accepted at first"
+    );
     let abort = log
         .iter()
-        .position(|t| t.plan.info.note.as_deref().is_some_and(|n| n.starts_with("aborting")))
+        .position(|t| {
+            t.plan
+                .info
+                .note
+                .as_deref()
+                .is_some_and(|n| n.starts_with("aborting"))
+        })
         .expect("the change is aborted");
     // The car overtakes the ego at about 4.1 s; until then (4.5 s) the ego
     // stays in lane 1, and the centre never crosses the lane line (1.75 m).
@@ -167,7 +211,11 @@ fn change_aborts_when_the_gap_closes_before_crossing() {
         min_clearance(&sim)
     );
     assert!(log[abort].t < 2.0);
-    assert!(before[abort..].iter().all(|t| t.status() == PlannerStatus::Blocked));
+    assert!(
+        before[abort..]
+            .iter()
+            .all(|t| t.status() == PlannerStatus::Blocked)
+    );
     assert!(max_left < W / 2.0, "crossed: {max_left}");
     assert!(back.abs() < 0.3, "not back in lane: {back}");
     assert!(min_clearance(&sim) > 0.5);
@@ -186,4 +234,3 @@ fn no_lane_on_that_side_keeps_lane_blocked() {
         && t.plan.info.note.as_deref() == Some("no left lane")));
     assert!(centre_offset(&map, LaneId(2), sim.ego()).abs() < 0.05);
 }
-

@@ -62,7 +62,12 @@ fn lane_keeping_on_a_curve_at_15_mps() {
     assert!(max_rear <= 0.2, "rear-axle lateral error {max_rear}");
     assert!(max_v <= LIMIT, "speed {max_v} over the limit {LIMIT}");
     // It kept moving at close to the limit (curve cap √(2·200) = 20 > 15).
-    let mean_v: f64 = sim.history().observations.iter().map(|o| o.ego.v).sum::<f64>()
+    let mean_v: f64 = sim
+        .history()
+        .observations
+        .iter()
+        .map(|o| o.ego.v)
+        .sum::<f64>()
         / sim.history().observations.len() as f64;
     assert!(mean_v > LIMIT - 0.5, "mean speed {mean_v}");
     assert!(log.iter().all(|t| t.status() == PlannerStatus::Running));
@@ -83,9 +88,14 @@ fn lane_keeping_follows_a_slower_leader_at_the_headway() {
         }
     });
     let last = log.last().unwrap();
-    let gap = last.scene.gap(point_sim::LaneSlot::Current, point_sim::Side::Front);
+    let gap = last
+        .scene
+        .gap(point_sim::LaneSlot::Current, point_sim::Side::Front);
     let v = last.obs.ego.v;
-    eprintln!("following: gap {gap:.2} m at {v:.2} m/s (desired {:.2} m)", 2.0 + 1.5 * v);
+    eprintln!(
+        "following: gap {gap:.2} m at {v:.2} m/s (desired {:.2} m)",
+        2.0 + 1.5 * v
+    );
     // Settled at the leader's speed and the desired gap g_min + τ v = 17 m.
     assert!((v - 10.0).abs() < 0.2, "speed {v}");
     assert!((gap - 17.0).abs() < 1.0, "gap {gap}");

@@ -7,7 +7,9 @@
 #![allow(dead_code)]
 
 use point_controller::{LqrConfig, LqrTracker};
-use point_planners::{Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput};
+use point_planners::{
+    Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput,
+};
 use point_sim::lane_graph::MapSpec;
 use point_sim::polyline::Polyline;
 use point_sim::scenario::FORMAT_VERSION;
@@ -59,7 +61,14 @@ pub fn arc(start: Vec2, heading: f64, r: f64, len: f64) -> Vec<Vec2> {
 
 /// A car replaying constant speed `v` along the centerline of `lane` from
 /// arc length `s0` (box centre), for `steps` + 1 states.
-pub fn cruising_car(id: u32, map: &LaneGraph, lane: LaneId, s0: f64, v: f64, steps: usize) -> AgentSpec {
+pub fn cruising_car(
+    id: u32,
+    map: &LaneGraph,
+    lane: LaneId,
+    s0: f64,
+    v: f64,
+    steps: usize,
+) -> AgentSpec {
     scripted_car(id, map, lane, steps, |t| (s0 + v * t, v))
 }
 
@@ -131,7 +140,11 @@ pub fn check_plan(plan: &Plan, now: f64, limit: f64) {
     let pts = &plan.trajectory.points;
     let horizon = PlannerConfig::default().steps;
     assert_eq!(pts.len(), horizon + 1, "trajectory length at t = {now}");
-    assert!((pts[0].t - now).abs() < 1e-9, "starts at {} not {now}", pts[0].t);
+    assert!(
+        (pts[0].t - now).abs() < 1e-9,
+        "starts at {} not {now}",
+        pts[0].t
+    );
     assert!(plan.trajectory.duration() >= 4.0 - 1e-9);
     for w in pts.windows(2) {
         assert!((w[1].t - w[0].t - DT).abs() < 1e-9, "0.1 s spacing");
@@ -143,7 +156,11 @@ pub fn check_plan(plan: &Plan, now: f64, limit: f64) {
         );
         assert!(p.curvature.is_finite() && p.a.is_finite());
         assert!(p.v >= 0.0, "planned speed {} < 0 at t = {now}", p.v);
-        assert!(p.v <= limit + 0.05, "planned speed {} over the limit {limit}", p.v);
+        assert!(
+            p.v <= limit + 0.05,
+            "planned speed {} over the limit {limit}",
+            p.v
+        );
     }
 }
 
@@ -171,7 +188,11 @@ pub fn drive_with(
         .iter()
         .map(|l| l.speed_limit)
         .fold(0.0, f64::max);
-    let mut sim = Simulation::new(Arc::clone(&scenario), Arc::clone(&map), TrafficMode::AsRecorded);
+    let mut sim = Simulation::new(
+        Arc::clone(&scenario),
+        Arc::clone(&map),
+        TrafficMode::AsRecorded,
+    );
     let mut stack = PlannerStack::try_new(config).expect("valid config");
     let tracker = LqrTracker::new(LqrConfig::nuplan());
     let mut log = Vec::with_capacity(steps);
