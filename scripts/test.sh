@@ -21,7 +21,7 @@ cargo test --workspace
 if [ "${POINT_SKIP_LOCAL_LLM:-0}" != 1 ] && [ -x scripts/install-llama.sh ]; then
   echo "== local LLM (llama-server + SmolLM2-135M), installed into ~/.cache/point"
   bash scripts/install-llama.sh
-  POINT_LOCAL_LLM=1 cargo test -p point-llm-client -- --ignored local
+  POINT_LOCAL_LLM=1 cargo test -p point-llm-client --test local -- --ignored
 fi
 
 if [ "${POINT_SKIP_FUZZ:-0}" != 1 ] && [ -d fuzz ]; then

@@ -165,7 +165,11 @@ fn run(args: RunArgs) -> Result<ExitCode> {
     println!("## Table 2: ablations\n\n{}", report::table2(s));
     println!("## Timing\n\n{}", report::timing(&s.timing));
     if outcome.resumed > 0 {
-        println!("({} runs resumed from {})", outcome.resumed, args.out.join("results.jsonl").display());
+        println!(
+            "({} runs resumed from {})",
+            outcome.resumed,
+            args.out.join("results.jsonl").display()
+        );
     }
     println!(
         "Wrote {}/{{results.jsonl,summary.json,table.md,table.csv}}",

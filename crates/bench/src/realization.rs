@@ -270,13 +270,15 @@ mod tests {
 
     #[test]
     fn behaviours_complete_in_order_and_collisions_veto() {
-        // Accelerate from 10 to 12.5 m/s, then decelerate to 10.4 m/s.
-        let mut s = Vec::new();
-        let mut v = 10.0;
-        for i in 0..60 {
-            v += if i < 25 { 0.1 } else { -0.1 };
-            s.push((i as f64, 0.0, v));
-        }
+        // Accelerate from 10 to 12.5 m/s, then decelerate back to 9.5 m/s.
+        let v = |i: usize| {
+            if i < 25 {
+                10.0 + 0.1 * (i + 1) as f64
+            } else {
+                12.5 - 0.1 * (i - 24) as f64
+            }
+        };
+        let s: Vec<_> = (0..60).map(|i| (i as f64, 0.0, v(i))).collect();
         let exp = [
             Expected::Accelerate { target_speed: None },
             Expected::Decelerate { target_speed: None },

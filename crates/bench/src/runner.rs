@@ -148,10 +148,13 @@ struct Job {
     latency: f64,
 }
 
+/// A scenario with its map, shared by every run on it.
+type Loaded = (Arc<Scenario>, Arc<LaneGraph>);
+
 /// Shared immutable inputs: scenarios and maps, loaded once.
 struct Inputs {
     pairs: Vec<Pair>,
-    scenarios: HashMap<String, (Arc<Scenario>, Arc<LaneGraph>)>,
+    scenarios: HashMap<String, Loaded>,
 }
 
 /// The result of a bench invocation.
@@ -261,7 +264,7 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         .iter()
         .map(|j| pairs[j.pair].scenario.as_str())
         .collect();
-    let loaded: Vec<(String, Result<(Arc<Scenario>, Arc<LaneGraph>), String>)> = names
+    let loaded: Vec<(String, Result<Loaded, String>)> = names
         .par_iter()
         .map(|name| {
             let r = dataset::load_scenario(&cfg.data_dir, name)

@@ -61,14 +61,12 @@ impl ScheduledPolicy {
             self.last_status,
             self.pending_intervention.take(),
         );
-        if self.runner.finished() {
-            if let Some(last @ PlannerCommand::Decelerate { target_speed, .. }) = self.last_command
-            {
-                if target_speed == 0.0 {
-                    self.held_stop = Some(last);
-                    return last;
-                }
-            }
+        if let Some(last @ PlannerCommand::Decelerate { target_speed, .. }) = self.last_command
+            && self.runner.finished()
+            && target_speed == 0.0
+        {
+            self.held_stop = Some(last);
+            return last;
         }
         cmd
     }
