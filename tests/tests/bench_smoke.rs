@@ -33,7 +33,6 @@ fn tmp(name: &str) -> PathBuf {
 /// scheduling method realizes at least 80 % of the smoke pairs and stays
 /// free of at-fault collisions in at least 95 %.
 #[test]
-#[ignore = "not met yet: realization 0.70 (21/30) < 0.8 on the committed smoke split; pairs whose accelerate has no room are being fixed in the dataset (issue 6). Run with --ignored."]
 fn smoke_split_ours_oracle_realizes_and_stays_safe() {
     let out = tmp("smoke");
     let outcome = runner::run(&config(

@@ -1,7 +1,10 @@
 //! Validates the committed POINT dataset under `data/point`: counts, intent
-//! mix, labels against the label rule, needs against the scenarios, the
-//! scenario files themselves (loading, metadata, clear starts, collision-free
-//! logs, experts), the splits, and byte-for-byte regeneration.
+//! mix, labels against the label rule, needs (and the dry run) against the
+//! scenarios, the scenario files themselves (loading, metadata, clear
+//! starts, collision-free logs, experts), that the contexts fit their labels
+//! (dense target lanes open a gap, accelerations have room, long labels get
+//! long scenarios; checked independently of the dataset code), the splits,
+//! and byte-for-byte regeneration.
 //!
 //! `cargo test -p point-bench --test dataset -- --ignored regenerate` rewrites
 //! the committed files from the generator.
@@ -225,6 +228,143 @@ fn needs_hold_for_every_pair() {
     }
 }
 
+/// The agents in lane `index` at step `k` of `s`: box centre along `lane`,
+/// half length and speed, found independently of the dataset code
+/// (`LaneGraph::lane_at` for each box centre).
+fn in_lane(
+    s: &Scenario,
+    map: &point_sim::LaneGraph,
+    lane: &point_sim::Lane,
+    index: usize,
+    k: usize,
+) -> Vec<(f64, f64, f64)> {
+    s.agents
+        .iter()
+        .filter_map(|a| {
+            let st = a.recording.states.get(k)?;
+            let hit = map.lane_at(&st.pose)?;
+            (map.lane_index(hit.lane) == index)
+                .then(|| (lane.to_frenet(&st.pose).s, a.length / 2.0, st.v))
+        })
+        .collect()
+}
+
+#[test]
+fn dense_target_lanes_open_a_gap_within_the_horizon() {
+    // Scan the recorded target-lane traffic around the ego's projected
+    // position (its expert): at step 0 there is no 15 m front / 10 m rear
+    // gap, but one holds for 0.5 s later in the scenario.
+    let pac = VehicleParams::PACIFICA;
+    let by_id: HashMap<&str, &Instruction> =
+        instructions().iter().map(|i| (i.id.as_str(), i)).collect();
+    let mut checked = 0;
+    for p in pairs() {
+        let ins = by_id[p.instruction_id.as_str()];
+        let target = match p.behaviours.first() {
+            Some(Behaviour::ChangeLeft) => p.ego_lane + 1,
+            Some(Behaviour::ChangeRight) => p.ego_lane - 1,
+            _ => continue,
+        };
+        if !ins
+            .needs
+            .contains(&point_bench::dataset::Need::DenseTargetLane)
+        {
+            continue;
+        }
+        let s = instantiate(&scenarios()[&p.scenario], p.ego_lane).unwrap();
+        let map = s.build_map().unwrap();
+        let lane = map.lane(start::lane_with_index(&map, target).unwrap());
+        let expert = s.expert.as_ref().unwrap();
+        let half = pac.length / 2.0;
+        let gap_at = |k: usize| {
+            let c = expert[k].pose.advanced(pac.rear_axle_to_center);
+            let se = lane.to_frenet(&c).s;
+            let (mut front, mut rear) = (f64::INFINITY, f64::INFINITY);
+            for (sa, h, _) in in_lane(&s, &map, lane, target, k) {
+                if sa >= se {
+                    front = front.min(sa - h - (se + half));
+                } else {
+                    rear = rear.min((se - half) - (sa + h));
+                }
+            }
+            front >= 15.0 && rear >= 10.0
+        };
+        assert!(!gap_at(0), "{}: the target lane has a gap at once", p.id);
+        let steps = s.steps() as usize;
+        let opens = (0..=steps.saturating_sub(5)).find(|&k| (k..k + 5).all(gap_at));
+        assert!(
+            opens.is_some(),
+            "{}: no gap in lane {target} of {} within the horizon",
+            p.id,
+            p.scenario
+        );
+        checked += 1;
+    }
+    assert!(checked >= 18, "{checked} dense-lane pairs");
+}
+
+#[test]
+fn accelerations_have_room() {
+    // Independently of the dataset code: where a label speeds up from the
+    // start, the ego starts at least 3 m/s below the limit and no vehicle
+    // within 60 m ahead in its lane is slower than the limit less 0.5 m/s;
+    // where it speeds up after a change (overtakes), the same holds in the
+    // new lane 5 s in, ahead of an ego projected at its start speed.
+    let pac = VehicleParams::PACIFICA;
+    let mut checked = 0;
+    for p in pairs() {
+        let (index, t0) = match p.behaviours.as_slice() {
+            [Behaviour::Accelerate, ..] => (p.ego_lane, 0.0),
+            [Behaviour::ChangeLeft, Behaviour::Accelerate, ..] => {
+                (p.ego_lane + 1, situations::ROOM_AFTER_CHANGE)
+            }
+            _ => continue,
+        };
+        let s = instantiate(&scenarios()[&p.scenario], p.ego_lane).unwrap();
+        let map = s.build_map().unwrap();
+        let lane = map.lane(start::lane_with_index(&map, index).unwrap());
+        let v0 = s.ego.initial.v;
+        assert!(
+            v0 <= lane.speed_limit - 3.0 + 1e-9,
+            "{}: starts at {v0}",
+            p.id
+        );
+        let k = (t0 / 0.1f64).round() as usize;
+        let c0 = s.ego.initial.center(&pac);
+        let se = lane.to_frenet(&c0).s + v0 * t0;
+        for (sa, h, v) in in_lane(&s, &map, lane, index, k) {
+            let gap = sa - h - (se + pac.length / 2.0);
+            assert!(
+                !((-(2.0 * h + pac.length)..=60.0).contains(&gap) && v < lane.speed_limit - 0.5),
+                "{}: a vehicle {gap:.1} m ahead at {v:.1} m/s in lane {index} at {t0} s",
+                p.id
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 200, "{checked} pairs that speed up");
+}
+
+#[test]
+fn long_labels_get_long_scenarios() {
+    // A pull-over across two or more lanes does not fit in 20 s.
+    let scen = scenarios();
+    let mut n = 0;
+    for p in pairs() {
+        let changes = p
+            .behaviours
+            .iter()
+            .filter(|b| matches!(b, Behaviour::ChangeLeft | Behaviour::ChangeRight))
+            .count();
+        if p.intents.last() == Some(&Intent::PullOver) && changes >= 2 {
+            assert!(scen[&p.scenario].duration >= 30.0, "{}", p.id);
+            n += 1;
+        }
+        assert!(pairs::estimated_duration(&p.behaviours) <= scen[&p.scenario].duration);
+    }
+    assert!(n >= 20, "{n} pull-overs across two or more lanes");
+}
+
 #[test]
 fn scenarios_load_validate_and_carry_their_metadata() {
     let scen = scenarios();
@@ -249,7 +389,11 @@ fn scenarios_load_validate_and_carry_their_metadata() {
             let kmh = l.speed_limit * 3.6;
             assert!((29.99..=120.01).contains(&kmh), "{name}: {kmh} km/h");
         }
-        assert!(s.duration == 20.0 || s.duration == 30.0, "{name}");
+        assert!(
+            [20.0, 30.0, 45.0].contains(&s.duration),
+            "{name}: {} s",
+            s.duration
+        );
         let steps = s.steps() as usize;
         for a in &s.agents {
             assert_eq!(a.recording.start_step, 0);
@@ -267,14 +411,14 @@ fn scenarios_load_validate_and_carry_their_metadata() {
             let e = start::expert_for(s, lane).unwrap();
             assert_eq!(e.len(), steps + 1, "{name} expert {lane}");
         }
-        // Points of interest are on the rightmost lane, 120–250 m ahead.
+        // Points of interest are on the rightmost lane, 110–700 m ahead.
         let map = s.build_map().unwrap();
         let ego_centre = s.ego.initial.center(&s.ego.vehicle);
         for poi in &s.pois {
             assert_eq!(map.lane_index(poi.lane), 0);
             let here = map.lane(poi.lane).to_frenet(&ego_centre).s;
             assert!(
-                (119.9..=250.1).contains(&(poi.s - here)),
+                (109.9..=700.1).contains(&(poi.s - here)),
                 "{name}: {}",
                 poi.s - here
             );
@@ -405,8 +549,20 @@ fn templates_produce_their_situation() {
             Template::TruckLeader => facts.iter().any(|f| f.truck_leader),
             Template::TruckAdjacent => facts.iter().any(|f| f.truck_left || f.truck_right),
             Template::FastFollower => facts.iter().any(|f| f.fast_follower),
-            Template::DenseLane => facts.iter().any(|f| f.dense_left || f.dense_right),
-            Template::Poi => facts.iter().all(|f| !f.pois.is_empty()) && s.duration == 30.0,
+            // A dense lane beside a start lane, with a gap the ego can
+            // wait for.
+            Template::DenseLane => facts.iter().any(|f| {
+                (f.dense_left && f.gap_left.is_some_and(|t| t <= situations::GAP_WAIT))
+                    || (f.dense_right && f.gap_right.is_some_and(|t| t <= situations::GAP_WAIT))
+            }),
+            Template::Poi => facts.iter().all(|f| !f.pois.is_empty()) && s.duration >= 30.0,
+            Template::PoiLeader => {
+                facts.iter().all(|f| !f.pois.is_empty())
+                    && facts
+                        .iter()
+                        .any(|f| (f.slow_leader || f.truck_leader) && f.room_left)
+                    && s.duration == generator::EXTRA_LONG_DURATION
+            }
         };
         assert!(ok, "{}: {:?}", s.name, r.template);
         assert_eq!(s.metadata["template"], r.template.as_str());

@@ -694,11 +694,10 @@ fn plan_reward(plan: &Plan, facts: &SceneFacts, road: RoadContext) -> RewardTerm
         Some(v) if !plan.intents.contains(&Intent::Accelerate) => Some(v),
         _ => None,
     };
+    // A pull-over prefers lane 0 even when the ego is already there.
+    let pull_over = plan.intents.contains(&Intent::PullOver);
     RewardTerms {
-        preferred_lane: config.target_lane.or(config
-            .stop
-            .then_some(0)
-            .filter(|_| plan.intents.contains(&Intent::PullOver))),
+        preferred_lane: config.target_lane.or(pull_over.then_some(0)),
         speed_cap,
         yield_to,
         stop_at: config.stop_at,

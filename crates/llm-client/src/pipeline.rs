@@ -179,9 +179,11 @@ pub struct CallRecord {
     pub reply: Option<String>,
     /// The server's finish reason, when a reply came.
     pub finish_reason: Option<String>,
-    /// Token usage of the call.
+    /// Token usage of the call (zero when the server's accounting was lost with the reply:
+    /// transport failures and truncated replies).
     pub usage: Usage,
-    /// Measured latency of the call (ms), retries included.
+    /// Latency of the call (ms), retries included: the backend's measurement (as recorded,
+    /// for replays), or the wall time measured here when the call failed.
     pub latency_ms: u64,
     /// HTTP requests the call took.
     pub http_attempts: u32,
@@ -490,6 +492,7 @@ pub async fn run_task<T: Task>(
             failure: None,
             warnings: Vec::new(),
         };
+        let started = std::time::Instant::now();
         let raw = match backend.chat(&request).await {
             Ok(reply) => {
                 call.reply = Some(reply.text.clone());
@@ -502,6 +505,8 @@ pub async fn run_task<T: Task>(
                 reply.text
             }
             Err(e) => {
+                // No reply accounting: the latency is measured here, usage is unknown (0).
+                call.latency_ms = started.elapsed().as_millis().try_into().unwrap_or(u64::MAX);
                 let failure = match e {
                     // The model said something, cut off: worth one repair.
                     LlmError::Truncated {

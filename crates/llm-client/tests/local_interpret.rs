@@ -34,7 +34,7 @@ async fn local_model_gives_a_checked_schedule_back() {
             .unwrap_or_else(|e| panic!("{e}")),
     );
     let interpreter = LlmInterpreter::new(backend).with_options(RequestOptions {
-        max_tokens: 1024,
+        max_tokens: 512,
         ..RequestOptions::default()
     });
     let ctx = Context::road(3, 1, 27.78, 30.0).with_ego_speed(20.0);
@@ -67,7 +67,12 @@ async fn local_model_gives_a_checked_schedule_back() {
         record.calls.iter().all(|c| c.reply.is_some()),
         "the model answered every call"
     );
-    assert!(record.usage.prompt_tokens > 1000, "{:?}", record.usage);
+    for call in &record.calls {
+        assert!(call.latency_ms > 0);
+        if call.finish_reason.as_deref() == Some("stop") {
+            assert!(call.usage.prompt_tokens > 1000, "{:?}", call.usage);
+        }
+    }
     // Whatever the model said, what runs is a schedule the checker accepts.
     let errors: Vec<_> = check(&record.schedule, &ctx)
         .into_iter()

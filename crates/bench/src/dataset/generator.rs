@@ -6,11 +6,35 @@
 //! along clothoid-entered arcs, a 30–120 km/h limit), the traffic density,
 //! the start lanes and the special vehicles of the template (a slow leader,
 //! a truck ahead, a truck beside the ego, a fast follower, a dense platoon in
-//! a neighbour lane, points of interest on the rightmost lane 120–250 m
-//! ahead), fills the lanes with ordinary traffic and pre-simulates all of it
-//! with [`super::traffic`] for the scenario's duration. The recordings are
-//! stored at 0.1 s with `LogThenIdm` policies, so agents drive on under IDM
-//! after the log.
+//! a neighbour lane, points of interest on the rightmost lane ahead), fills
+//! the lanes with ordinary traffic and pre-simulates all of it with
+//! [`super::traffic`] for the scenario's duration. The recordings are stored
+//! at 0.1 s with `LogThenIdm` policies, so agents drive on under IDM after
+//! the log.
+//!
+//! **Made to be realizable.** The situations are built so that the labels
+//! paired with them can be carried out ([`super::dry_run`] checks each
+//! pair):
+//! - the ego mostly ([`ROOM_SPEED_P`]) starts at least
+//!   [`situations::ROOM_HEADROOM`] + 0.5 m/s below the limit, so it can
+//!   speed up;
+//! - an *open* lane ([`OPEN_BEHIND`], [`OPEN_AHEAD`]) has no ordinary traffic
+//!   for a stretch ahead of the start: the lane left of every slow leader or
+//!   truck ahead (room to overtake), the plain template's lane and some
+//!   others (room to accelerate). Ordinary drivers near an open lane, and
+//!   behind the ego in a slow leader's lane, keep their lanes, so the open
+//!   stretch stays open and the queue does not pull out in front of the
+//!   overtaking ego;
+//! - a dense platoon has one gap, placed so that the ego, faster than the
+//!   platoon, comes level with it after [`GAP_OPENS`]: it has to wait for a
+//!   gap, but one comes;
+//! - points of interest lie at distances that scale with the limit: four
+//!   places from 6–9 s of driving at the limit out to about 30 s (POI
+//!   template), or four far ones from 16–18 s on (POI-with-leader template,
+//!   where a leader is overtaken first);
+//! - overtakes take 20 s or more, so most slow-leader and truck scenarios
+//!   last 30 s ([`LONG_OVERTAKE_P`]), and some 45 s
+//!   ([`EXTRA_LONG_DURATION`]: two overtakes; overtake, then pull over).
 //!
 //! **Experts.** In every start lane an IDM ego (a *ghost* of the traffic
 //! model) drives the lane in the same simulation, and the traffic reacts to
@@ -22,8 +46,11 @@
 //! **Checks.** An attempt is rejected, and the next attempt (a new random
 //! stream from the same seed) tried, when any two boxes of the log (agents
 //! and experts) overlap at any step, an expert brakes harder than
-//! [`EXPERT_MAX_BRAKE`], a start region is not clear, or the template's
-//! situation is not found by [`super::situations::evaluate`] at its lane.
+//! [`EXPERT_MAX_BRAKE`], a start region is not clear, or a lane's situation
+//! is not found by [`super::situations::evaluate`]: a slow leader, truck or
+//! fast follower where one was placed, a dense lane beside a start lane with
+//! a gap within [`situations::GAP_WAIT`], room to accelerate in an open lane
+//! (after a change, left of a leader).
 //!
 //! **Stored values** are rounded to 3 decimals; driver parameters and
 //! initial states are rounded before simulating. Metadata holds the
@@ -32,6 +59,7 @@
 //! start lanes and their situations, and the other lanes' experts.
 
 use super::DatasetError;
+use super::lane_traffic::{FRONT_TTC, GAP_FRONT, GAP_REAR};
 use super::road::{CurvatureProfile, round3};
 use super::situations::{self, StartFacts};
 use super::start::{
@@ -52,13 +80,13 @@ use serde_json::{Value, json};
 use std::collections::BTreeMap;
 
 /// Version of the generator; bump it whenever its output changes.
-pub const GENERATOR_VERSION: u32 = 1;
+pub const GENERATOR_VERSION: u32 = 2;
 /// Generator name stored in the metadata.
 pub const GENERATOR_NAME: &str = "point-bench dataset::generator";
 /// Seed of the whole dataset; recipe seeds derive from it.
 pub const DATASET_SEED: u64 = 0x504f_494e_5421;
 /// Number of scenarios in the dataset.
-pub const SCENARIO_COUNT: usize = 150;
+pub const SCENARIO_COUNT: usize = 160;
 /// Attempts per recipe before giving up.
 pub const MAX_ATTEMPTS: u32 = 80;
 /// Rear-axle arc length of the ego's start along the reference line (m).
@@ -71,11 +99,31 @@ pub const EXPERT_MAX_BRAKE: f64 = 5.0;
 pub const SHORT_DURATION: f64 = 20.0;
 /// Long scenario duration, for pairs that need it (s).
 pub const LONG_DURATION: f64 = 30.0;
+/// Longest scenario duration, for three-behaviour requests (s).
+pub const EXTRA_LONG_DURATION: f64 = 45.0;
+/// Share of slow-leader and truck scenarios that are long: an overtake
+/// takes 20 s or more.
+pub const LONG_OVERTAKE_P: f64 = 0.85;
+/// When the gap of a dense platoon comes level with the ego (s, range).
+pub const GAP_OPENS: (f64, f64) = (2.0, 3.5);
+/// Share of scenarios whose ego starts at least
+/// [`situations::ROOM_HEADROOM`] + 0.5 m/s below the limit.
+pub const ROOM_SPEED_P: f64 = 0.8;
+/// Farthest point of interest ahead (m).
+pub const POI_FAR_MAX: f64 = 700.0;
+/// Ordinary traffic keeps out of an open lane from this far behind the
+/// ego's rear axle (m) ...
+pub const OPEN_BEHIND: f64 = 35.0;
+/// ... to this far ahead, plus [`OPEN_AHEAD_PER_MPS`] per m/s of the limit
+/// (m).
+pub const OPEN_AHEAD: f64 = 110.0;
+/// See [`OPEN_AHEAD`] (s).
+pub const OPEN_AHEAD_PER_MPS: f64 = 2.5;
 
 /// The situation a scenario is built around.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Template {
-    /// Ordinary traffic only.
+    /// Ordinary traffic, with one open start lane (room to accelerate).
     Plain,
     /// A slow vehicle ahead in a start lane with a lane to its left.
     SlowLeader,
@@ -87,8 +135,12 @@ pub enum Template {
     FastFollower,
     /// A dense platoon in a lane next to start lanes.
     DenseLane,
-    /// Points of interest on the rightmost lane ahead; 30 s long.
+    /// Points of interest on the rightmost lane ahead; 30 s long, some
+    /// 45 s.
     Poi,
+    /// Points of interest ahead and a slow vehicle or truck to overtake in
+    /// one of the two rightmost lanes (overtake, then pull over); 45 s long.
+    PoiLeader,
 }
 
 impl Template {
@@ -102,7 +154,13 @@ impl Template {
             Template::FastFollower => "fast_follower",
             Template::DenseLane => "dense_lane",
             Template::Poi => "poi",
+            Template::PoiLeader => "poi_leader",
         }
+    }
+
+    /// Whether the template places points of interest.
+    pub fn has_pois(self) -> bool {
+        matches!(self, Template::Poi | Template::PoiLeader)
     }
 }
 
@@ -163,15 +221,16 @@ pub fn splitmix64(x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The template pattern, repeated: per 15 scenarios 3 POI, 3 slow leader,
-/// 2 truck leader, 2 fast follower, 2 dense lane, 2 truck beside, 1 plain.
-const PATTERN: [Template; 15] = [
+/// The template pattern, repeated: per 16 scenarios 2 POI, 2 POI with a
+/// leader, 3 slow leader, 2 truck leader, 2 fast follower, 2 dense lane, 2
+/// truck beside, 1 plain.
+const PATTERN: [Template; 16] = [
     Template::Poi,
     Template::SlowLeader,
     Template::TruckLeader,
     Template::FastFollower,
     Template::Plain,
-    Template::Poi,
+    Template::PoiLeader,
     Template::DenseLane,
     Template::SlowLeader,
     Template::TruckAdjacent,
@@ -181,6 +240,7 @@ const PATTERN: [Template; 15] = [
     Template::SlowLeader,
     Template::DenseLane,
     Template::TruckAdjacent,
+    Template::PoiLeader,
 ];
 
 /// The dataset's recipes: [`SCENARIO_COUNT`] of them, templates from a
@@ -225,6 +285,9 @@ enum Role {
     Dense,
     /// Holds the truck beside the start; not a start lane.
     TruckBeside,
+    /// A start lane with no ordinary traffic for a stretch ahead: room to
+    /// accelerate (left of a slow leader: room to overtake).
+    Open,
 }
 
 struct Layout {
@@ -239,6 +302,8 @@ struct Layout {
     roles: Vec<Role>,
     /// A second slow car ahead of the truck leader.
     truck_convoy: bool,
+    /// Range of the bumper gap to a slow leader or truck ahead (m).
+    leader_gap: (f64, f64),
     /// Points of interest: name and distance ahead of the ego's centre
     /// along the rightmost lane (m).
     pois: Vec<(&'static str, f64)>,
@@ -315,13 +380,34 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
     let limit_kmh = 10 * rng.random_range(lo..=hi) as u32;
     let limit = round3(limit_kmh as f64 / 3.6);
     let long = match t {
-        Template::Poi => true,
-        Template::SlowLeader | Template::TruckLeader => rng.random_bool(0.3),
+        Template::Poi | Template::PoiLeader => true,
+        Template::SlowLeader | Template::TruckLeader => rng.random_bool(LONG_OVERTAKE_P),
         Template::Plain => lanes >= 4 && rng.random_bool(0.6),
         _ => false,
     };
-    let duration = if long { LONG_DURATION } else { SHORT_DURATION };
-    let ego_speed = round3(limit * rng.random_range(0.6..0.9));
+    // Some POI and truck scenarios are longer still, for three-behaviour
+    // requests (overtake, then pull over at a named place; two overtakes).
+    let extra = long
+        && match t {
+            Template::Poi => rng.random_bool(0.5),
+            Template::PoiLeader => true,
+            Template::TruckLeader => rng.random_bool(0.4),
+            _ => false,
+        };
+    let duration = if extra {
+        EXTRA_LONG_DURATION
+    } else if long {
+        LONG_DURATION
+    } else {
+        SHORT_DURATION
+    };
+    // Mostly room to speed up: at least ROOM_HEADROOM (+0.5 m/s) below the
+    // limit.
+    let mut ego_speed = limit * rng.random_range(0.6..0.9);
+    if rng.random_bool(ROOM_SPEED_P) {
+        ego_speed = ego_speed.min(limit - situations::ROOM_HEADROOM - 0.5);
+    }
+    let ego_speed = round3(ego_speed);
     let length = (START_S + TRAFFIC_AHEAD + 1.2 * limit * duration + 80.0).ceil();
     let curvature = if rng.random_bool(0.5) {
         curved_profile(rng, length, limit)
@@ -338,17 +424,24 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
     };
     let mut primary: Option<usize> = None;
     match t {
-        Template::Plain => {}
+        Template::Plain => {
+            primary = pick(rng, &free(&roles, &|_| true));
+            if let Some(l) = primary {
+                roles[l] = Role::Open;
+            }
+        }
         Template::SlowLeader => {
             primary = pick(rng, &free(&roles, &|l| l + 1 < lanes));
             if let Some(l) = primary {
                 roles[l] = Role::SlowLeader;
+                roles[l + 1] = Role::Open;
             }
         }
         Template::TruckLeader => {
             primary = pick(rng, &free(&roles, &|l| l + 1 < lanes));
             if let Some(l) = primary {
                 roles[l] = Role::TruckLeader;
+                roles[l + 1] = Role::Open;
                 truck_convoy = duration > SHORT_DURATION && rng.random_bool(0.5);
             }
         }
@@ -382,37 +475,67 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
                 d - 1
             });
         }
-        Template::Poi => {
+        Template::Poi | Template::PoiLeader => {
             let names = super::instructions::POI_NAMES;
-            let k = recipe.index / PATTERN.len() * 3 + recipe.index % PATTERN.len() / 5;
-            let first = uniform(rng, 120.0, 190.0);
-            let second = round3(first + rng.random_range(40.0..60.0));
-            pois.push((names[(2 * k) % names.len()], first));
-            pois.push((names[(2 * k + 1) % names.len()], second));
+            // Scenarios of this template so far: the names (and the
+            // leader's kind) rotate over them.
+            let k = (0..recipe.index)
+                .filter(|&i| PATTERN[i % PATTERN.len()] == t)
+                .count();
+            if t == Template::PoiLeader {
+                // Four places, all far (the leader is overtaken first),
+                // spread so that several requests find one at the right
+                // distance. Names: half of them, alternating halves.
+                let mut at = limit * rng.random_range(16.0..18.0);
+                for j in 0..4 {
+                    pois.push((
+                        names[(4 * k + j) % names.len()],
+                        round3(at.clamp(110.0, POI_FAR_MAX)),
+                    ));
+                    at += limit * rng.random_range(2.0..3.5);
+                }
+            } else {
+                pois = four_places(rng, limit, k);
+            }
+            if t == Template::PoiLeader {
+                primary = pick(rng, &free(&roles, &|l| l <= 1 && l + 1 < lanes));
+                if let Some(l) = primary {
+                    // Every name meets both kinds.
+                    roles[l] = if (k / 2) % 2 == 0 {
+                        Role::TruckLeader
+                    } else {
+                        Role::SlowLeader
+                    };
+                    roles[l + 1] = Role::Open;
+                }
+            }
         }
     }
     // Secondary situations in other lanes, sometimes: for POI scenarios
     // mostly a leader near the right (overtake, then pull over) and
     // sometimes a truck beside the start.
-    let secondary: Vec<usize> = if t == Template::Poi {
+    let secondary: Vec<usize> = if t.has_pois() {
         let mut v = Vec::new();
-        if rng.random_bool(0.85) {
+        if t == Template::Poi && rng.random_bool(0.85) {
             v.push(weighted(rng, &[(0, 0.5), (1, 0.5)]));
         }
-        if rng.random_bool(0.5) {
+        if rng.random_bool(0.7) {
             v.push(3);
         }
         v
-    } else if rng.random_bool(0.4) {
-        vec![weighted(rng, &[(0, 0.4), (1, 0.35), (2, 0.15), (3, 0.1)])]
+    } else if rng.random_bool(0.5) {
+        vec![weighted(
+            rng,
+            &[(0, 0.35), (1, 0.3), (2, 0.1), (3, 0.05), (4, 0.2)],
+        )]
     } else {
         Vec::new()
     };
     for kind in secondary {
-        let near_right = |l: usize| t != Template::Poi || l <= 1;
+        let near_right = |l: usize| !t.has_pois() || l <= 1;
         match kind {
             0 | 1 => {
-                let ok = |l: usize| l + 1 < lanes && near_right(l);
+                let ok = |l: usize| l + 1 < lanes && near_right(l) && roles[l + 1] == Role::Free;
                 if let Some(l) = pick(rng, &free(&roles, &ok)) {
                     roles[l] = if kind == 0 {
                         Role::SlowLeader
@@ -424,6 +547,11 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
             2 => {
                 if let Some(l) = pick(rng, &free(&roles, &|l| l >= 1)) {
                     roles[l] = Role::FastFollower;
+                }
+            }
+            4 => {
+                if let Some(l) = pick(rng, &free(&roles, &|_| true)) {
+                    roles[l] = Role::Open;
                 }
             }
             _ => {
@@ -441,12 +569,18 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
             }
         }
     }
+    // The lane left of a slow leader or truck is open: room to overtake.
+    for l in 0..lanes.saturating_sub(1) {
+        if matches!(roles[l], Role::SlowLeader | Role::TruckLeader) && roles[l + 1] == Role::Free {
+            roles[l + 1] = Role::Open;
+        }
+    }
     let starts: Vec<usize> = (0..lanes)
         .filter(|&l| !matches!(roles[l], Role::Dense | Role::TruckBeside))
         .collect();
     let default_lane = match primary {
         Some(l) if starts.contains(&l) => l,
-        _ if t == Template::Poi => *starts.last().expect("a start lane exists"),
+        _ if t.has_pois() => *starts.last().expect("a start lane exists"),
         _ => starts[rng.random_range(0..starts.len())],
     };
     Layout {
@@ -460,9 +594,45 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
         length,
         roles,
         truck_convoy,
+        // Closer when the overtake is followed by a pull-over.
+        leader_gap: if t == Template::PoiLeader {
+            (30.0, 45.0)
+        } else {
+            (40.0, 70.0)
+        },
         pois,
         default_lane,
     }
+}
+
+/// Whether an ordinary driver placed at reference `s` in `lane` keeps its
+/// lane: near an open lane (so that the open stretch stays open) and behind
+/// the ego in a slow leader's lane (a queue that does not pull out in front
+/// of the overtaking ego).
+fn keeps_lane(lay: &Layout, b: &Build, lane: usize, s: f64) -> bool {
+    let open_end = b.at(lane, OPEN_AHEAD + OPEN_AHEAD_PER_MPS * lay.limit + 60.0);
+    let near = s > b.at(lane, -90.0) && s < open_end;
+    let beside_open = (lane > 0 && lay.roles[lane - 1] == Role::Open)
+        || (lane + 1 < lay.lanes && lay.roles[lane + 1] == Role::Open);
+    let queue = matches!(lay.roles[lane], Role::SlowLeader | Role::TruckLeader) && s < START_S;
+    (beside_open && near) || queue
+}
+
+/// Four places to pull over at, near to far, for pull-overs across none to
+/// three lanes and for slowing down first; distances scale with the limit.
+/// The names are half of them, the halves alternating with `k`.
+fn four_places(rng: &mut ChaCha8Rng, limit: f64, k: usize) -> Vec<(&'static str, f64)> {
+    let names = super::instructions::POI_NAMES;
+    let mut at = (limit * rng.random_range(6.0..9.0)).clamp(110.0, 230.0);
+    let mut out = Vec::new();
+    for j in 0..4 {
+        out.push((
+            names[(4 * k + j) % names.len()],
+            round3(at.min(POI_FAR_MAX)),
+        ));
+        at += limit * rng.random_range(4.0..7.0);
+    }
+    out
 }
 
 /// The ego's box relative to its rear axle: (rear overhang, front reach).
@@ -616,7 +786,7 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
             Role::Free => {}
             Role::SlowLeader => {
                 let len = uniform(&mut rng, 4.3, 6.5);
-                let gap = uniform(&mut rng, 40.0, 75.0);
+                let gap = uniform(&mut rng, lay.leader_gap.0, lay.leader_gap.1 + 5.0);
                 let v = round3(
                     (limit * rng.random_range(0.35..0.6))
                         .min(v_e - 3.0)
@@ -640,7 +810,7 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
             }
             Role::TruckLeader => {
                 let len = uniform(&mut rng, 12.0, 16.5);
-                let gap = uniform(&mut rng, 35.0, 70.0);
+                let gap = uniform(&mut rng, lay.leader_gap.0 - 5.0, lay.leader_gap.1);
                 let upper = (v_e - 2.5).clamp(3.0, 24.0);
                 let v = round3((limit * rng.random_range(0.45..0.7)).clamp(3.0, upper));
                 let dx = front + gap + len / 2.0;
@@ -697,27 +867,80 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
                 b.blocked[l].push(iv);
             }
             Role::Dense => {
+                // A slow platoon at short headways with one gap, placed so
+                // that the ego, faster than the platoon, comes level with
+                // it after GAP_OPENS seconds: the ego has to wait, but not
+                // for long.
                 let v_p = round3((v_e * rng.random_range(0.55..0.8)).min(16.0));
                 let headway = 0.5;
                 let min_gap = 2.0;
                 let ratio: f64 = 1.0 / 1.3;
                 let eq = (min_gap + v_p * headway) / (1.0 - ratio.powi(4)).sqrt();
-                let mut dx = 90.0;
-                let mut first = true;
-                while dx > -60.0 {
-                    let len = uniform(&mut rng, 4.2, 5.0);
+                let rel = (v_e + 1.0 - v_p).max(2.0);
+                let centre = pac.rear_axle_to_center;
+                let half = pac.length / 2.0;
+                let opens = uniform(&mut rng, GAP_OPENS.0, GAP_OPENS.1);
+                // Front bumper of the car behind the gap, rear bumper of the
+                // one ahead of it; the gap stays acceptable for 2–3 s.
+                let x_r = centre - half - GAP_REAR + rel * opens;
+                let span = 2.0 * half
+                    + GAP_REAR
+                    + GAP_FRONT.max(FRONT_TTC * rel)
+                    + rel * rng.random_range(2.0..3.0)
+                    + 3.0;
+                let x_f = x_r + span;
+                let car = |rng: &mut ChaCha8Rng, v0: f64| {
+                    let len = uniform(rng, 4.2, 5.0);
                     let d = Driver {
                         headway,
                         min_gap,
                         max_accel: 1.2,
                         may_change_lanes: false,
-                        ..Driver::car(if first { v_p } else { v_p * 1.3 })
+                        ..Driver::car(v0)
                     };
-                    b.add(AgentKind::Vehicle, len, 1.9, d, l, dx, v_p, false);
-                    first = false;
-                    dx -= len + eq + uniform(&mut rng, -1.0, 2.0);
+                    (len, d)
+                };
+                // Ahead of the gap, back to front; the frontmost leads.
+                let mut ahead: Vec<(f64, f64)> = Vec::new();
+                let mut rear_end = x_f;
+                while rear_end < (x_f + 40.0).max(90.0) {
+                    let len = uniform(&mut rng, 4.2, 5.0);
+                    ahead.push((rear_end + len / 2.0, len));
+                    rear_end += len + eq + uniform(&mut rng, -1.0, 2.0);
                 }
-                let iv = (b.at(l, -80.0), b.at(l, 110.0));
+                let head = ahead.len() - 1;
+                let mut front_most = x_f;
+                for (i, &(dx, len)) in ahead.iter().enumerate() {
+                    let (_, d) = car(&mut rng, if i == head { v_p } else { v_p * 1.3 });
+                    b.add(AgentKind::Vehicle, len, 1.9, d, l, dx, v_p, false);
+                    front_most = front_most.max(dx + len / 2.0);
+                }
+                // Behind the gap, front to back; the frontmost keeps the gap.
+                let mut front_end = x_r;
+                let mut first = true;
+                while front_end > -60.0 {
+                    let (len, d) = car(&mut rng, if first { v_p } else { v_p * 1.3 });
+                    b.add(
+                        AgentKind::Vehicle,
+                        len,
+                        1.9,
+                        d,
+                        l,
+                        front_end - len / 2.0,
+                        v_p,
+                        false,
+                    );
+                    first = false;
+                    front_end -= len + eq + uniform(&mut rng, -1.0, 2.0);
+                }
+                let iv = (b.at(l, -80.0), b.at(l, (front_most + 20.0).max(110.0)));
+                b.blocked[l].push(iv);
+            }
+            Role::Open => {
+                let iv = (
+                    b.at(l, -rear - OPEN_BEHIND),
+                    b.at(l, front + OPEN_AHEAD + OPEN_AHEAD_PER_MPS * limit),
+                );
                 b.blocked[l].push(iv);
             }
         }
@@ -753,10 +976,12 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
                     uniform(&mut rng, 1.75, 2.0),
                 )
             };
+            let keeps_lane = keeps_lane(&lay, &b, l, s);
             let driver = if is_truck {
                 truck_driver(flow.min(25.0) * rng.random_range(0.85..0.95))
             } else {
                 Driver {
+                    may_change_lanes: !keeps_lane,
                     desired_speed: (flow * rng.random_range(0.95..1.08)).min(1.08 * limit),
                     headway: rng.random_range(1.2..1.7),
                     min_gap: rng.random_range(1.5..2.5),
@@ -1090,8 +1315,16 @@ fn check_situations(
             Role::TruckLeader => at(l).is_some_and(|f| f.truck_leader),
             Role::FastFollower => at(l).is_some_and(|f| f.fast_follower),
             Role::Dense => {
-                at(l + 1).is_some_and(|f| f.dense_right)
-                    || (l > 0 && at(l - 1).is_some_and(|f| f.dense_left))
+                let soon = |g: Option<f64>| g.is_some_and(|t| t <= situations::GAP_WAIT);
+                at(l + 1).is_some_and(|f| f.dense_right && soon(f.gap_right))
+                    || (l > 0 && at(l - 1).is_some_and(|f| f.dense_left && soon(f.gap_left)))
+            }
+            Role::Open => {
+                if l > 0 && matches!(lay.roles[l - 1], Role::SlowLeader | Role::TruckLeader) {
+                    at(l - 1).is_some_and(|f| f.room_left)
+                } else {
+                    at(l).is_some_and(|f| f.room_here)
+                }
             }
             Role::TruckBeside => {
                 at(l + 1).is_some_and(|f| f.truck_right)
@@ -1102,7 +1335,7 @@ fn check_situations(
             return Err(format!("lane {l}: the {role:?} situation is not found"));
         }
     }
-    if recipe.template == Template::Poi && facts.iter().any(|f| f.pois.is_empty()) {
+    if recipe.template.has_pois() && facts.iter().any(|f| f.pois.is_empty()) {
         return Err("a start lane sees no point of interest ahead".into());
     }
     let mut lane_situations: BTreeMap<String, Value> = BTreeMap::new();

@@ -7,8 +7,13 @@
 //!   (`data/point/scenarios/*.json`).
 //! - [`start`] places the ego in a chosen start lane ([`instantiate`]) and
 //!   checks that its start region is clear.
+//! - [`lane_traffic`] is a scenario's recorded traffic as seen from one start
+//!   lane, with the gap acceptance of lane changes.
 //! - [`situations`] decides, from a scenario file alone, which `needs` a
-//!   start lane provides (slow leader, truck beside, dense target lane, ...).
+//!   start lane provides (slow leader, truck beside, dense target lane, room
+//!   to accelerate, ...).
+//! - [`dry_run`] carries out a label in a context with a nominal ego, so
+//!   that only realizable pairs are formed.
 //! - [`pairs`] holds the label rule ([`behaviours_for`]) and builds the pairs
 //!   (`data/point/pairs.jsonl`).
 //! - [`splits`] names the splits (`dev`, `smoke`, and the run-time `real`)
@@ -20,8 +25,10 @@
 //! `instructions.jsonl` (input), `scenarios/`, `pairs.jsonl` and `splits/`
 //! (all generated).
 
+pub mod dry_run;
 pub mod generator;
 pub mod instructions;
+pub mod lane_traffic;
 pub mod pairs;
 pub mod regen;
 pub mod road;

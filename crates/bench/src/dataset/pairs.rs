@@ -11,21 +11,31 @@
 //! `None` when a step is not allowed.
 //!
 //! **Pairing.** A context (scenario, start lane) is *eligible* for an
-//! instruction when ([`eligible`]):
+//! instruction when ([`eligible`]; [`check`] says which condition fails):
 //! 1. the label rule allows every step;
-//! 2. the scenario is long enough: [`estimated_duration`] of the label is
-//!    at most the scenario's duration;
-//! 3. every `need` holds at the start lane ([`StartFacts::provides`]), with
+//! 2. every `need` holds at the start lane ([`StartFacts::provides`]), with
 //!    the side of `dense_target_lane` and `truck_adjacent` taken from the
 //!    first lane change (the dense lane is the target; the truck is on the
 //!    other side), and `poi` requiring the instruction's named place ahead;
-//! 4. a stated target speed fits: to accelerate to `v`, the limit is in
-//!    `[v, v + 20 km/h]` and the ego starts at least [`SPEED_MARGIN`] below
-//!    `v`; to decelerate to `v`, the ego starts at least [`SPEED_MARGIN`]
-//!    above it; to keep `v`, the limit is in `[v, v + 20 km/h]`;
-//! 5. an instruction that starts by speeding up (or holding a speed) and
+//! 3. a stated target speed fits: to accelerate to `v`, the limit is in
+//!    `[v, v + SPEED_BAND]` and the ego starts at least
+//!    [`ROOM_HEADROOM`] below `v`; to decelerate to `v`, the ego starts at
+//!    least [`SPEED_MARGIN`] above it; to keep `v`, the limit is in
+//!    `[v, v + SPEED_BAND]`;
+//! 4. an instruction that starts by speeding up (or holding a speed) and
 //!    does not itself mention a slow leader or truck ahead is not put behind
-//!    one.
+//!    one;
+//! 5. every `accelerate` of the label has room to accelerate in the lane it
+//!    happens in: `room_here` in the start lane, `room_left` / `room_right`
+//!    one lane over (after a change); two lanes over is never eligible
+//!    ([`super::situations`]);
+//! 6. the scenario is long enough for the nominal plan,
+//!    [`estimated_duration`] ≤ its duration (a quick lower bound);
+//! 7. the dry run ([`super::dry_run`]) carries out the whole label in the
+//!    recorded traffic: every lane change finds an acceptable gap in time
+//!    (also the later ones, and for `dense_target_lane` after waiting),
+//!    every speed-up completes, a named place is still ahead when the stop
+//!    begins, and the last behaviour completes before the end.
 //!
 //! Each instruction gets [`PAIRS_PER_INSTRUCTION`] contexts in distinct
 //! scenarios (at least [`MIN_PAIRS_PER_INSTRUCTION`]). Instructions with the
@@ -36,8 +46,9 @@
 //! random key.
 
 use super::DatasetError;
+use super::dry_run::{dry_run, tasks_for};
 use super::instructions::{Instruction, Intent, Need, Params};
-use super::situations::{Direction, StartFacts};
+use super::situations::{Direction, ROOM_HEADROOM, StartFacts};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -49,8 +60,13 @@ pub const PAIR_SEED: u64 = 0x7061_6972_7331;
 pub const PAIRS_PER_INSTRUCTION: usize = 3;
 /// Fewest contexts an instruction may be paired with.
 pub const MIN_PAIRS_PER_INSTRUCTION: usize = 2;
-/// Margin between the start speed and a stated target speed (m/s).
+/// Margin between the start speed and a stated target speed to slow down
+/// to (m/s); to speed up to one, the margin is
+/// [`super::situations::ROOM_HEADROOM`].
 pub const SPEED_MARGIN: f64 = 2.5;
+/// A stated speed to speed up to or to keep is at most this far below the
+/// limit (m/s): 30 km/h.
+pub const SPEED_BAND: f64 = 30.0 / 3.6;
 /// Planned time per behaviour (s): lane change, accelerate, decelerate
 /// (including a stop), keep lane; see [`estimated_duration`].
 pub const BEHAVIOUR_SECONDS: [(Behaviour, f64); 5] = [
@@ -258,36 +274,39 @@ fn first_side(ins: &Instruction, behaviours: &[Behaviour]) -> Option<Direction> 
 }
 
 /// The label of `ins` in context `ctx` if the pair may be formed (see the
-/// module documentation for the five conditions).
+/// module documentation for the seven conditions).
 pub fn eligible(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Behaviour>> {
-    let behaviours = behaviours_for(&ins.intents, ctx.lane, ctx.lane_count)?;
-    if estimated_duration(&behaviours) > ctx.duration + 1e-9 {
-        return None;
-    }
+    check(ins, ctx).ok()
+}
+
+/// Like [`eligible`], but says which condition fails.
+pub fn check(ins: &Instruction, ctx: &StartFacts) -> Result<Vec<Behaviour>, String> {
+    let behaviours = behaviours_for(&ins.intents, ctx.lane, ctx.lane_count)
+        .ok_or("the label rule does not allow it from this lane")?;
     let side = first_side(ins, &behaviours);
-    if !ins.needs.iter().all(|&n| ctx.provides(n, side)) {
-        return None;
+    if let Some(n) = ins.needs.iter().find(|&&n| !ctx.provides(n, side)) {
+        return Err(format!("need {} does not hold", n.as_str()));
     }
     if let Some(poi) = &ins.params.poi
         && !ctx.pois.contains(poi)
     {
-        return None;
+        return Err(format!("no {poi} ahead"));
     }
-    let band = 20.0 / 3.6 + 1e-6;
+    let band = SPEED_BAND + 1e-6;
     if let Some(v) = ins.params.target_speed_mps {
         for intent in &ins.intents {
             let ok = match intent {
                 Intent::Accelerate => {
                     ctx.speed_limit + 1e-6 >= v
                         && ctx.speed_limit <= v + band
-                        && ctx.ego_speed <= v - SPEED_MARGIN
+                        && ctx.ego_speed <= v - ROOM_HEADROOM
                 }
                 Intent::Decelerate => ctx.ego_speed >= v + SPEED_MARGIN,
                 Intent::KeepLane => ctx.speed_limit + 1e-6 >= v && ctx.speed_limit <= v + band,
                 _ => true,
             };
             if !ok {
-                return None;
+                return Err(format!("the stated speed {v} m/s does not fit"));
             }
         }
     }
@@ -297,9 +316,37 @@ pub fn eligible(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Behaviour>> {
     let mentions_leader =
         ins.needs.contains(&Need::SlowLeader) || ins.needs.contains(&Need::TruckLeader);
     if speeds_up && !mentions_leader && (ctx.slow_leader || ctx.truck_leader) {
-        return None;
+        return Err("speeds up behind a leader it does not mention".into());
     }
-    Some(behaviours)
+    // Room to accelerate where each acceleration happens.
+    let mut lane = ctx.lane as i64;
+    for b in &behaviours {
+        match b {
+            Behaviour::ChangeLeft => lane += 1,
+            Behaviour::ChangeRight => lane -= 1,
+            Behaviour::Accelerate => {
+                let room = match lane - ctx.lane as i64 {
+                    0 => ctx.room_here,
+                    1 => ctx.room_left,
+                    -1 => ctx.room_right,
+                    _ => false,
+                };
+                if !room {
+                    return Err(format!("no room to accelerate in lane {lane}"));
+                }
+            }
+            _ => {}
+        }
+    }
+    if estimated_duration(&behaviours) > ctx.duration + 1e-9 {
+        return Err(format!(
+            "planned {} s, longer than the scenario",
+            estimated_duration(&behaviours)
+        ));
+    }
+    let tasks = tasks_for(ins, ctx).ok_or("the label rule does not allow it")?;
+    dry_run(&tasks, ctx).map_err(|e| format!("dry run: {e}"))?;
+    Ok(behaviours)
 }
 
 /// Builds the pairs: see the module documentation for the rules. Pairs are

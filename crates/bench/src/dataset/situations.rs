@@ -15,21 +15,42 @@
 //! | `truck_leader` | one of the two nearest vehicles ahead in the ego lane is a truck within [`TRUCK_LEADER_RANGE`] that stays in the lane for [`PERSIST_STEPS`] |
 //! | `truck_left` / `truck_right` | a truck in the left / right neighbour lane overlaps ±[`TRUCK_ADJACENT_WINDOW`] around the ego's centre |
 //! | `fast_follower` | the nearest vehicle behind in the ego lane is within [`FAST_FOLLOWER_RANGE`] and at least [`FAST_MARGIN`] faster than the ego |
-//! | `dense_left` / `dense_right` | the neighbour lane has at least [`DENSE_MIN_VEHICLES`] vehicles within ±[`DENSE_COUNT_WINDOW`] and no free gap of [`DENSE_MAX_GAP`] or more touches ±[`DENSE_WINDOW`] around the ego's centre |
+//! | `dense_left` / `dense_right` | the neighbour lane has at least [`DENSE_MIN_VEHICLES`] vehicles within ±[`DENSE_COUNT_WINDOW`], and no acceptable gap opens beside the expert before [`DENSE_MIN_WAIT`] (the ego has to wait) |
 //! | `poi:NAME` | a point of interest called NAME lies [`POI_MIN_AHEAD`]–[`POI_MAX_AHEAD`] ahead of the ego's centre |
+//!
+//! Two more facts look at the whole recording ([`LaneTraffic`]) rather than
+//! at step 0:
+//!
+//! | fact | holds when |
+//! |---|---|
+//! | `room_here` / `room_left` / `room_right` | [`StartFacts::room`] in the start lane from 0 s, or in the left / right neighbour lane from [`ROOM_AFTER_CHANGE`] (after a lane change) |
+//! | `gap_left` / `gap_right` | an acceptable gap ([`LaneTraffic::gap_acceptable`]) in the neighbour lane, beside the expert, has held for [`GAP_HOLD`] by [`GAP_WAIT`] ([`StartFacts::gap_left`]) |
+//!
+//! **Room to accelerate** in a lane from time `t0` means: the ego's start
+//! speed `v0` is at least [`ROOM_HEADROOM`] below the limit, and an ego
+//! projected at `v0` until `t0` and then accelerating at [`ROOM_ACCEL`]
+//! towards the limit meets, during [`ROOM_SECONDS`], no vehicle in that lane
+//! within [`ROOM_RANGE`] ahead of its front bumper (or beside it) that is not
+//! faster than the target: that drives slower than the limit less
+//! [`ROOM_SPEED_TOLERANCE`] (the compiled schedules' `accelerate` steps end
+//! within that tolerance of the limit). Room for the limit implies room for
+//! any lower target speed.
 
 use super::DatasetError;
 use super::instructions::Need;
+use super::lane_traffic::{EgoAt, LaneTraffic};
 use super::start::{instantiate, lane_with_index};
 use point_sim::lane_graph::{Lane, LaneGraph};
-use point_sim::{AgentKind, Pose, Scenario};
+use point_sim::{AgentKind, DT, Pose, Scenario};
+use std::collections::BTreeSet;
+use std::sync::Arc;
 
 /// Farthest gap of a slow leader (m).
 pub const SLOW_LEADER_RANGE: f64 = 100.0;
 /// A slow leader drives at most this fraction of the speed limit.
-pub const SLOW_FRACTION: f64 = 0.8;
+pub const SLOW_FRACTION: f64 = 0.7;
 /// A slow leader drives at least this much slower than the ego (m/s).
-pub const SLOW_MARGIN: f64 = 1.0;
+pub const SLOW_MARGIN: f64 = 2.5;
 /// Farthest gap of a truck leader (m).
 pub const TRUCK_LEADER_RANGE: f64 = 150.0;
 /// Steps a leader must stay in the ego lane (3 s).
@@ -40,10 +61,9 @@ pub const TRUCK_ADJACENT_WINDOW: f64 = 15.0;
 pub const FAST_FOLLOWER_RANGE: f64 = 25.0;
 /// A fast follower drives at least this much faster than the ego (m/s).
 pub const FAST_MARGIN: f64 = 2.0;
-/// Half-window around the ego's centre that must hold no usable gap (m).
-pub const DENSE_WINDOW: f64 = 25.0;
-/// A gap this long or longer is usable for a lane change (m).
-pub const DENSE_MAX_GAP: f64 = 18.0;
+/// No acceptable gap opens beside the expert in a dense lane before this
+/// (s).
+pub const DENSE_MIN_WAIT: f64 = 1.5;
 /// Half-window in which a dense lane's vehicles are counted (m).
 pub const DENSE_COUNT_WINDOW: f64 = 40.0;
 /// Vehicles a dense lane has within the counting window.
@@ -51,7 +71,26 @@ pub const DENSE_MIN_VEHICLES: usize = 3;
 /// Nearest distance of a point of interest ahead (m).
 pub const POI_MIN_AHEAD: f64 = 100.0;
 /// Farthest distance of a point of interest ahead (m).
-pub const POI_MAX_AHEAD: f64 = 300.0;
+pub const POI_MAX_AHEAD: f64 = 750.0;
+/// The start speed is at least this far below the limit for room to
+/// accelerate (m/s).
+pub const ROOM_HEADROOM: f64 = 3.0;
+/// Acceleration of the projected ego in the room test (m/s²); the compiled
+/// schedules' `accelerate` rate.
+pub const ROOM_ACCEL: f64 = point_schedule_dsl::compiler::ACCEL;
+/// How long the room test looks (s).
+pub const ROOM_SECONDS: f64 = 6.0;
+/// How far ahead of the projected ego a slower vehicle blocks (m).
+pub const ROOM_RANGE: f64 = 60.0;
+/// A vehicle blocks unless it drives at least at the limit less this (m/s).
+pub const ROOM_SPEED_TOLERANCE: f64 = 0.5;
+/// When the room test starts in a neighbour lane: after a lane change (s).
+pub const ROOM_AFTER_CHANGE: f64 = 5.0;
+/// An acceptable gap must hold this long before a change starts (s).
+pub const GAP_HOLD: f64 = 0.5;
+/// Longest wait for an acceptable gap (s): the compiled schedules give a
+/// lane change 12 s; it takes about 5 s, and 1 s is margin.
+pub const GAP_WAIT: f64 = 6.0;
 
 /// A lateral direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -93,6 +132,22 @@ pub struct StartFacts {
     pub dense_right: bool,
     /// Names of the points of interest ahead, sorted.
     pub pois: Vec<String>,
+    /// The points of interest ahead and their distance from the ego's
+    /// centre along their lane (m), sorted by name.
+    pub poi_ahead: Vec<(String, f64)>,
+    /// Room to accelerate in the start lane from 0 s.
+    pub room_here: bool,
+    /// Room to accelerate in the left lane after a change.
+    pub room_left: bool,
+    /// Room to accelerate in the right lane after a change.
+    pub room_right: bool,
+    /// When an acceptable gap in the left lane has held for [`GAP_HOLD`]
+    /// beside the expert (s; `None`: not within the scenario).
+    pub gap_left: Option<f64>,
+    /// The same for the right lane.
+    pub gap_right: Option<f64>,
+    /// The recorded traffic around the start lane.
+    pub traffic: Arc<LaneTraffic>,
 }
 
 impl StartFacts {
@@ -131,8 +186,22 @@ impl StartFacts {
         }
     }
 
+    /// Whether `lane` (from the right) has room to accelerate from `t0` (s)
+    /// on; see the module documentation.
+    pub fn room(&self, lane: usize, t0: f64) -> bool {
+        room(&self.traffic, self.ego_speed, lane, t0)
+    }
+
+    /// The first time at or after `t0` (s) at which an acceptable gap in
+    /// `lane` beside the expert has held for [`GAP_HOLD`]; the time the
+    /// hold began.
+    pub fn first_gap(&self, lane: usize, t0: f64) -> Option<f64> {
+        first_gap(&self.traffic, lane, t0)
+    }
+
     /// The facts as labels, for `metadata.lane_situations`.
     pub fn labels(&self) -> Vec<String> {
+        let soon = |g: Option<f64>| g.is_some_and(|t| t <= GAP_WAIT);
         let mut out: Vec<String> = [
             (self.slow_leader, "slow_leader"),
             (self.truck_leader, "truck_leader"),
@@ -143,6 +212,11 @@ impl StartFacts {
             (self.dense_right, "dense_right"),
             (self.has_lane(Direction::Left), "left_lane_exists"),
             (self.has_lane(Direction::Right), "right_lane_exists"),
+            (self.room_here, "room_here"),
+            (self.room_left, "room_left"),
+            (self.room_right, "room_right"),
+            (soon(self.gap_left), "gap_left"),
+            (soon(self.gap_right), "gap_right"),
         ]
         .into_iter()
         .filter(|(b, _)| *b)
@@ -248,46 +322,31 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
                 && a.s - a.length / 2.0 < s_e + TRUCK_ADJACENT_WINDOW
         })
     };
+    let traffic = LaneTraffic::extract(scenario, lane)?;
     let dense = |l: usize| {
-        let mut in_lane: Vec<&Seen> = now.iter().filter(|a| a.lane == Some(l)).collect();
-        in_lane.sort_by(|a, b| a.s.total_cmp(&b.s));
-        let counted = in_lane
+        let counted = now
             .iter()
-            .filter(|a| (a.s - s_e).abs() <= DENSE_COUNT_WINDOW)
+            .filter(|a| a.lane == Some(l) && (a.s - s_e).abs() <= DENSE_COUNT_WINDOW)
             .count();
-        if counted < DENSE_MIN_VEHICLES {
-            return false;
-        }
-        // Free stretches between consecutive boxes, open at both ends.
-        let mut free: Vec<(f64, f64)> = Vec::new();
-        let mut last_front = f64::NEG_INFINITY;
-        for a in &in_lane {
-            free.push((last_front, a.s - a.length / 2.0));
-            last_front = last_front.max(a.s + a.length / 2.0);
-        }
-        free.push((last_front, f64::INFINITY));
-        let (lo, hi) = (s_e - DENSE_WINDOW, s_e + DENSE_WINDOW);
-        !free
-            .iter()
-            .any(|&(a, b)| b - a >= DENSE_MAX_GAP && b > lo && a < hi)
+        counted >= DENSE_MIN_VEHICLES
+            && first_gap(&traffic, l, 0.0).is_none_or(|t| t >= DENSE_MIN_WAIT)
     };
     let left = lane + 1 < lane_count;
     let right = lane > 0;
-    let mut pois: Vec<String> = inst
+    let mut poi_ahead: Vec<(String, f64)> = inst
         .pois
         .iter()
-        .filter(|p| {
-            let Some(pl) = map.get(p.lane) else {
-                return false;
-            };
-            let here = pl.to_frenet(&centre).s;
-            let ahead = p.s - here;
-            (POI_MIN_AHEAD..=POI_MAX_AHEAD).contains(&ahead)
+        .filter_map(|p| {
+            let pl = map.get(p.lane)?;
+            let ahead = p.s - pl.to_frenet(&centre).s;
+            (POI_MIN_AHEAD..=POI_MAX_AHEAD)
+                .contains(&ahead)
+                .then(|| (p.name.clone(), ahead))
         })
-        .map(|p| p.name.clone())
         .collect();
-    pois.sort();
-    pois.dedup();
+    poi_ahead.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    poi_ahead.dedup_by(|a, b| a.0 == b.0);
+    let pois: Vec<String> = poi_ahead.iter().map(|p| p.0.clone()).collect();
     Ok(StartFacts {
         scenario: scenario.name.clone(),
         lane,
@@ -303,5 +362,152 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
         dense_left: left && dense(lane + 1),
         dense_right: right && dense(lane - 1),
         pois,
+        poi_ahead,
+        room_here: room(&traffic, v_e, lane, 0.0),
+        room_left: left && room(&traffic, v_e, lane + 1, ROOM_AFTER_CHANGE),
+        room_right: right && room(&traffic, v_e, lane - 1, ROOM_AFTER_CHANGE),
+        gap_left: if left {
+            first_gap(&traffic, lane + 1, 0.0)
+        } else {
+            None
+        },
+        gap_right: if right {
+            first_gap(&traffic, lane - 1, 0.0)
+        } else {
+            None
+        },
+        traffic,
     })
+}
+
+/// Room to accelerate in `lane` from `t0` for an ego starting at `v0`
+/// (module documentation).
+pub fn room(traffic: &LaneTraffic, v0: f64, lane: usize, t0: f64) -> bool {
+    let limit = traffic.speed_limit;
+    if lane >= traffic.lane_count || v0 > limit - ROOM_HEADROOM || traffic.is_empty() {
+        return false;
+    }
+    let Some(&(s0, _)) = traffic.expert.first() else {
+        return false;
+    };
+    let k0 = (t0 / DT).round() as usize;
+    let window = (ROOM_SECONDS / DT).round() as usize;
+    let half = traffic.ego_length / 2.0;
+    // Time to reach the limit from v0 at ROOM_ACCEL, and the distance then.
+    let t_up = (limit - v0) / ROOM_ACCEL;
+    for k in k0..=(k0 + window).min(traffic.len() - 1) {
+        let t = (k - k0) as f64 * DT;
+        let ds = if t <= t_up {
+            v0 * t + 0.5 * ROOM_ACCEL * t * t
+        } else {
+            v0 * t_up + 0.5 * ROOM_ACCEL * t_up * t_up + limit * (t - t_up)
+        };
+        let s = s0 + v0 * k0 as f64 * DT + ds;
+        let blocked = traffic.at(k).iter().any(|o| {
+            o.occupies(lane)
+                && f64::from(o.front) > s - half
+                && f64::from(o.rear) - (s + half) <= ROOM_RANGE
+                && f64::from(o.v) < limit - ROOM_SPEED_TOLERANCE
+        });
+        if blocked {
+            return false;
+        }
+    }
+    true
+}
+
+/// The first time at or after `t0` at which an acceptable gap in `lane`
+/// beside the expert has held for [`GAP_HOLD`]: the time (s from the
+/// start) the hold began.
+pub fn first_gap(traffic: &LaneTraffic, lane: usize, t0: f64) -> Option<f64> {
+    let k0 = (t0 / DT).round() as usize;
+    let need = (GAP_HOLD / DT).round() as usize;
+    let none = BTreeSet::new();
+    let mut run = 0usize;
+    for k in k0..traffic.len() {
+        let (s, v) = traffic.expert[k];
+        if traffic.gap_acceptable(k, traffic.lane, lane, EgoAt { s, v }, &none) {
+            run += 1;
+            if run > need {
+                return Some((k - need) as f64 * DT);
+            }
+        } else {
+            run = 0;
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::lane_traffic::Occupant;
+
+    /// One lane, limit 20 m/s, ego centre at 0; a 5 m car whose centre is
+    /// at `s0 + v t`.
+    fn traffic(s0: f64, v: f64) -> LaneTraffic {
+        let steps = 201;
+        LaneTraffic {
+            lane: 0,
+            lane_count: 1,
+            speed_limit: 20.0,
+            ego_length: 5.0,
+            expert: vec![(0.0, 14.0); steps],
+            steps: (0..steps)
+                .map(|k| {
+                    let s = s0 + v * k as f64 * DT;
+                    vec![Occupant {
+                        agent: 0,
+                        lane_lo: 0,
+                        lane_hi: 0,
+                        rear: (s - 2.5) as f32,
+                        front: (s + 2.5) as f32,
+                        v: v as f32,
+                    }]
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn room_to_accelerate_by_hand() {
+        // The projected ego goes from 14 m/s to the limit in 4 s (68 m),
+        // then 2 s at 20 m/s: 108 m in 6 s.
+        // A car 50 m ahead (bumper gap 45 m) at 15 m/s is slower than the
+        // limit less 0.5 m/s, within 60 m: no room.
+        assert!(!room(&traffic(50.0, 15.0), 14.0, 0, 0.0));
+        // One at 19.5 m/s does not block, however close.
+        assert!(room(&traffic(50.0, 19.5), 14.0, 0, 0.0));
+        // One 90 m ahead at 18 m/s: at 6 s it is at 198 m, the ego at 108 m,
+        // a bumper gap of 85 m: room.
+        assert!(room(&traffic(90.0, 18.0), 14.0, 0, 0.0));
+        // ... but only 16 m/s: at 6 s it is at 186 m; a gap of 73 m. Still
+        // room; at 12 m/s the gap shrinks to 49 m: none.
+        assert!(room(&traffic(90.0, 16.0), 14.0, 0, 0.0));
+        assert!(!room(&traffic(90.0, 12.0), 14.0, 0, 0.0));
+        // Starting 2 m/s below the limit leaves no room at all.
+        assert!(!room(&traffic(500.0, 20.0), 18.0, 0, 0.0));
+        // No such lane.
+        assert!(!room(&traffic(500.0, 20.0), 14.0, 1, 0.0));
+    }
+
+    #[test]
+    fn first_gap_waits_for_the_car_alongside_to_drop_back() {
+        // A car beside the ego (lane 1 of 2) that falls back at 5 m/s
+        // relative: the rear gap reaches 10 m when its front is 12.5 m
+        // behind the ego's centre (centre at -15 m), i.e. after 3 s; held
+        // 0.5 s from there.
+        let mut t = traffic(0.0, 9.0);
+        t.lane_count = 2;
+        for (k, row) in t.steps.iter_mut().enumerate() {
+            t.expert[k] = (14.0 * k as f64 * DT, 14.0);
+            for o in row.iter_mut() {
+                o.lane_lo = 1;
+                o.lane_hi = 1;
+            }
+        }
+        let g = first_gap(&t, 1, 0.0).unwrap();
+        assert!((g - 3.0).abs() < 0.11, "{g}");
+        assert!(first_gap(&t, 1, 5.0).is_some_and(|x| (x - 5.0).abs() < 1e-9));
+    }
 }
