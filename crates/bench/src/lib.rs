@@ -6,6 +6,7 @@
 
 pub mod dataset;
 pub mod interpretation;
+pub mod llm_spec;
 pub mod method;
 pub mod realization;
 pub mod record;

@@ -11,6 +11,7 @@
 //! labelled behaviours, compiled), `rules` (the keyword baseline), or an LLM
 //! backend. Every method runs above the same safety layer and tracker.
 
+pub use crate::llm_spec::LlmSpec;
 use point_planners::PlannerKind;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -92,6 +93,12 @@ impl Method {
         v
     }
 
+    /// Whether the method shows the interpreter the scene description
+    /// (`false` only for the "w.o. Context" ablation).
+    pub fn context(self) -> bool {
+        !matches!(self, Method::Ours { context: false })
+    }
+
     /// Whether the method calls an interpreter backend.
     pub fn uses_llm(self) -> bool {
         matches!(self, Method::Ours { .. })
@@ -116,45 +123,6 @@ impl fmt::Display for Method {
             Method::Idm => f.write_str("idm"),
             Method::PdmClosed => f.write_str("pdm-closed"),
             Method::LogReplay => f.write_str("log-replay"),
-        }
-    }
-}
-
-/// Which interpreter backend an LLM-based method uses.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-pub enum LlmSpec {
-    /// The labelled behaviours, compiled: the interpretation upper bound.
-    Oracle,
-    /// The keyword/pattern classifier baseline (not an LLM).
-    Rules,
-}
-
-impl LlmSpec {
-    /// Parses a backend name.
-    pub fn parse(s: &str) -> Result<LlmSpec, String> {
-        match s.trim() {
-            "oracle" => Ok(LlmSpec::Oracle),
-            "rules" => Ok(LlmSpec::Rules),
-            other => Err(format!(
-                "unsupported --llm backend `{other}`: this build wires `oracle` and `rules` into the benchmark; LLM backends (local, replay:FILE, record:FILE, URL) are available through `point-bench interpret`"
-            )),
-        }
-    }
-
-    /// Parses a comma-separated list.
-    pub fn parse_list(list: &str) -> Result<Vec<LlmSpec>, String> {
-        list.split(',')
-            .filter(|s| !s.trim().is_empty())
-            .map(LlmSpec::parse)
-            .collect()
-    }
-}
-
-impl fmt::Display for LlmSpec {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            LlmSpec::Oracle => f.write_str("oracle"),
-            LlmSpec::Rules => f.write_str("rules"),
         }
     }
 }

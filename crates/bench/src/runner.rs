@@ -9,22 +9,18 @@
 //! Records are identical for any `-j`.
 
 use crate::dataset::{self, Intent, Pair, Split};
-use crate::interpretation::{self, Interpretation};
+use crate::llm_spec::Backends;
 use crate::method::{LlmSpec, Method};
 use crate::realization::{self, Expected, Thresholds};
 use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
 use crate::report::{self, Summary, TimingBlock};
-use crate::scheduled::ScheduledPolicy;
 use point_controller::{LqrConfig, LqrTracker};
 use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed, SinglePlanner};
 use point_planners::closed_loop::ClosedLoop;
 use point_planners::safety::{SafetyConfig, SafetyLayer};
-use point_planners::{
-    EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStack, PlannerStatus,
-};
-use point_schedule_dsl::{Context, ScheduleRunner};
+use point_planners::{EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStatus};
 use point_sim::metrics::MetricReport;
-use point_sim::{LaneGraph, Scenario, SceneGraph, Simulation, TrafficMode};
+use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::{BufRead, Write};
@@ -155,6 +151,7 @@ type Loaded = (Arc<Scenario>, Arc<LaneGraph>);
 struct Inputs {
     pairs: Vec<Pair>,
     scenarios: HashMap<String, Loaded>,
+    backends: Backends,
 }
 
 /// The result of a bench invocation.
@@ -288,7 +285,12 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
             }
         }
     }
-    let inputs = Inputs { pairs, scenarios };
+    let backends = Backends::new(&cfg.llms).map_err(|e| BenchError::Selection(e.to_string()))?;
+    let inputs = Inputs {
+        pairs,
+        scenarios,
+        backends,
+    };
 
     let mut file = std::fs::OpenOptions::new()
         .create(true)
@@ -520,6 +522,36 @@ fn scores(m: &MetricReport) -> Scores {
     }
 }
 
+/// What a method's driver gets for one run: the pair, its backend and
+/// latency, the instantiated scenario and map, the simulation and closed
+/// loop to tick, and the record and trace summary to fill in (prediction,
+/// intent, fallback, LLM usage, trace). The runner adds metrics,
+/// realization and timing afterwards.
+pub(crate) struct Drive<'a> {
+    /// The pair being run.
+    pub pair: &'a Pair,
+    /// The method being run.
+    pub method: Method,
+    /// The interpreter backend, for LLM-based methods.
+    pub llm: Option<&'a LlmSpec>,
+    /// The invocation's backends, to get interpreters and paradigms from.
+    pub backends: &'a Backends,
+    /// Modelled LLM latency (simulated s).
+    pub latency: f64,
+    /// The scenario for the pair's start lane.
+    pub scenario: &'a Arc<Scenario>,
+    /// Its map.
+    pub map: &'a Arc<LaneGraph>,
+    /// The simulation, at step 0.
+    pub sim: &'a mut Simulation,
+    /// Safety layer + tracker around the method's planner.
+    pub lp: &'a mut ClosedLoop,
+    /// The record being filled.
+    pub rec: &'a mut RunRecord,
+    /// The trace summary being filled.
+    pub trace: &'a mut TraceSummary,
+}
+
 /// Executes one run. Never panics on bad data: errors end up in the record.
 fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     let t0 = Instant::now();
@@ -544,60 +576,23 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
 
     match job.method {
         Method::Ours { .. } => {
-            let llm = job.llm.clone().unwrap_or(LlmSpec::Oracle);
-            let scene0 =
-                SceneGraph::build(map, &scenario.ego.vehicle, sim.latest(), &scenario.pois);
-            let ctx = Context::from_scenario(&scenario, map);
-            let (checked, interp): (_, Interpretation) =
-                interpretation::interpret(pair, &llm, &scene0, &ctx);
-            let runner = match checked.as_ref() {
-                Some(c) => ScheduleRunner::new(c, &ctx),
-                None => ScheduleRunner::lane_keeping(),
+            let mut drive = Drive {
+                pair,
+                method: job.method,
+                llm: job.llm.as_ref(),
+                backends: &inputs.backends,
+                latency: job.latency,
+                scenario: &scenario,
+                map,
+                sim: &mut sim,
+                lp: &mut lp,
+                rec: &mut rec,
+                trace: &mut trace,
             };
-            let runner = match runner {
-                Ok(r) => r,
-                Err(e) => {
-                    rec.error = Some(e.to_string());
-                    return rec;
-                }
-            };
-            rec.predicted = Some(interp.behaviours.clone());
-            rec.intent_correct = Some(interp.behaviours == rec.label);
-            rec.fallback = interp.fallback;
-            rec.llm_usage = LlmUsage {
-                calls: interp.calls,
-                sim_latency_s: job.latency,
-                ..LlmUsage::default()
-            };
-            let mut policy = ScheduledPolicy::new(
-                runner,
-                PlannerStack::new(PlannerConfig::default()),
-                job.latency,
-            );
-            while let Some(tick) = lp.tick(&mut sim, &mut policy) {
-                policy.pending_intervention = tick
-                    .intervened
-                    .then(|| "safety layer: emergency deceleration".to_string());
+            if let Err(e) = crate::scheduled::drive(&mut drive) {
+                rec.error = Some(e);
+                return rec;
             }
-            let t = policy.runner().trace();
-            trace.steps_entered = t.steps_entered().iter().map(|s| s.to_string()).collect();
-            for e in &t.events {
-                use point_schedule_dsl::trace::{LeaveReason, TraceEvent};
-                match e {
-                    TraceEvent::Left {
-                        reason: LeaveReason::TimedOut { .. },
-                        ..
-                    } => trace.timeouts += 1,
-                    TraceEvent::GuardFired { .. } => trace.guard_interrupts += 1,
-                    _ => {}
-                }
-            }
-            trace.outcome = if policy.runner().finished() {
-                "finished".into()
-            } else {
-                "running".into()
-            };
-            trace.planner_ticks = policy.planner_ticks.clone();
         }
         Method::Single(kind) => {
             let mut policy = SinglePlanner::new(single_command(kind), PlannerConfig::default());
@@ -642,7 +637,7 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     rec.trace = trace;
     rec.timing = Timing {
         wall_ms: t0.elapsed().as_secs_f64() * 1e3,
-        llm_wall_ms: 0.0,
+        llm_wall_ms: rec.timing.llm_wall_ms,
     };
     rec
 }

@@ -9,10 +9,16 @@
 //! (a decelerate to 0 m/s) is held, since "stop" means staying stopped;
 //! anything else hands over to plain lane keeping.
 
+use crate::interpretation::{self, Interpretation};
+use crate::method::LlmSpec;
+use crate::record::LlmUsage;
+use crate::runner::Drive;
 use point_planners::{
-    EgoPlanner, Plan, PlannerCommand, PlannerStack, PlannerStatus, PlanningInput,
+    EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput,
 };
-use point_schedule_dsl::ScheduleRunner;
+use point_schedule_dsl::trace::{LeaveReason, TraceEvent};
+use point_schedule_dsl::{Context, ScheduleRunner};
+use point_sim::SceneGraph;
 use std::collections::BTreeMap;
 
 /// The scheduled policy of one run.
@@ -96,4 +102,65 @@ impl EgoPlanner for ScheduledPolicy {
         }
         plan
     }
+}
+
+/// Runs `ours` (Mode III) for one pair: interpret the instruction in the
+/// first tick's scene, check the schedule, then tick the closed loop with
+/// the scheduled policy to the horizon, feeding safety interventions back
+/// to the interpreter's trace.
+pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
+    let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
+    let scene0 = SceneGraph::build(
+        d.map,
+        &d.scenario.ego.vehicle,
+        d.sim.latest(),
+        &d.scenario.pois,
+    );
+    let ctx = Context::from_scenario(d.scenario, d.map);
+    let (checked, interp): (_, Interpretation) =
+        interpretation::interpret(d.pair, &llm, d.backends, &scene0, &ctx, d.method.context());
+    let runner = match checked.as_ref() {
+        Some(c) => ScheduleRunner::new(c, &ctx),
+        None => ScheduleRunner::lane_keeping(),
+    }
+    .map_err(|e| e.to_string())?;
+    d.rec.predicted = Some(interp.behaviours.clone());
+    d.rec.intent_correct = Some(interp.behaviours == d.rec.label);
+    d.rec.fallback = interp.fallback;
+    d.rec.llm_usage = LlmUsage {
+        calls: interp.calls,
+        prompt_tokens: interp.record.usage.prompt_tokens.into(),
+        completion_tokens: interp.record.usage.completion_tokens.into(),
+        sim_latency_s: d.latency,
+    };
+    d.rec.timing.llm_wall_ms = interp.record.latency_ms as f64;
+    let mut policy = ScheduledPolicy::new(
+        runner,
+        PlannerStack::new(PlannerConfig::default()),
+        d.latency,
+    );
+    while let Some(tick) = d.lp.tick(d.sim, &mut policy) {
+        policy.pending_intervention = tick
+            .intervened
+            .then(|| "safety layer: emergency deceleration".to_string());
+    }
+    let t = policy.runner().trace();
+    d.trace.steps_entered = t.steps_entered().iter().map(|s| s.to_string()).collect();
+    for e in &t.events {
+        match e {
+            TraceEvent::Left {
+                reason: LeaveReason::TimedOut { .. },
+                ..
+            } => d.trace.timeouts += 1,
+            TraceEvent::GuardFired { .. } => d.trace.guard_interrupts += 1,
+            _ => {}
+        }
+    }
+    d.trace.outcome = if policy.runner().finished() {
+        "finished".into()
+    } else {
+        "running".into()
+    };
+    d.trace.planner_ticks = policy.planner_ticks.clone();
+    Ok(())
 }
