@@ -13,11 +13,12 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         split: Split::Smoke,
         methods,
         llms: vec![LlmSpec::Oracle],
+        model: None,
         jobs,
         limit,
         filters: vec![],
         seed: 0,
-        latencies: vec![0.0],
+        latencies: vec![0.0.into()],
         out_dir: out,
         progress: false,
     }

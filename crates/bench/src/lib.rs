@@ -6,10 +6,14 @@
 
 pub mod dataset;
 pub mod interpretation;
+pub mod latency;
 pub mod llm_spec;
 pub mod method;
+pub mod mode1;
+pub mod mode2;
 pub mod realization;
 pub mod record;
 pub mod report;
+pub mod reward_pdm;
 pub mod runner;
 pub mod scheduled;

@@ -8,6 +8,7 @@
 use clap::{Args, Parser, Subcommand};
 use miette::{IntoDiagnostic, Result, miette};
 use point_bench::dataset::{self, Split};
+use point_bench::latency::Latency;
 use point_bench::method::{LlmSpec, Method};
 use point_bench::report;
 use point_bench::runner::{self, Filter, RunConfig};
@@ -15,6 +16,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod dsl_cli;
+mod interpret_cli;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -55,6 +57,8 @@ enum Command {
     },
     /// Print the schedule JSON Schema (strict dialect, for structured output).
     Schema,
+    /// Interpret instructions from a JSONL file with any backend; write predicted behaviours and schedules.
+    Interpret(interpret_cli::InterpretArgs),
     /// Dataset maintenance: regenerate or verify the committed files.
     Dataset {
         #[command(subcommand)]
@@ -78,12 +82,19 @@ struct RunArgs {
     /// Split: dev, smoke or real.
     #[arg(long, default_value = "dev")]
     split: String,
-    /// Comma-separated methods: ours, ours:no-context, single:<planner> (or single:*), idm, pdm-closed, log-replay.
+    /// Comma-separated methods: ours, ours:no-context, single:<planner> (or single:*), idm, pdm-closed, log-replay, dilu+, dilu++, mode1, diffusion-es-style.
     #[arg(long, default_value = "ours,idm,pdm-closed,log-replay,single:*")]
     methods: String,
-    /// Interpreter backends for LLM-based methods, comma-separated: oracle, rules.
-    #[arg(long, default_value = "oracle,rules")]
+    /// Interpreter backends for LLM-based methods, comma-separated: oracle, rules, local,
+    /// an http(s):// base URL of an OpenAI-compatible server (needs --model; API key from
+    /// POINT_LLM_API_KEY if set), record:FILE@TARGET (answers from TARGET = local or a URL and
+    /// appends every exchange to the JSONL cache FILE), replay:FILE[@TARGET] (answers from FILE
+    /// only; without @TARGET it replays the one model FILE holds).
+    #[arg(long, default_value = "oracle,rules", verbatim_doc_comment)]
     llm: String,
+    /// Model name for URL backends (also picks among the models a replay:FILE holds).
+    #[arg(long)]
+    model: Option<String>,
     /// Also run the `ours` no-context ablation.
     #[arg(long)]
     no_context: bool,
@@ -99,8 +110,11 @@ struct RunArgs {
     /// Seed recorded with the results.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Modelled LLM latencies in simulated seconds, comma-separated (e.g. 0,0.5,1,2,4,8); adds a latency table.
-    #[arg(long, default_value = "0")]
+    /// Modelled LLM latencies, comma-separated; more than one adds a latency table. Each is
+    /// seconds (e.g. 0,0.5,1,2,4,8), `measured` (the interpreter's measured latency, the
+    /// recorded one under replay), `lognormal:MU:SIGMA` (ln t ~ N(MU, SIGMA^2), median e^MU s)
+    /// or `normal:MEAN:SD` (clipped at 0), sampled per pair from --seed.
+    #[arg(long, default_value = "0", verbatim_doc_comment)]
     latency: String,
     /// Output directory.
     #[arg(long, default_value = "point-out")]
@@ -126,18 +140,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         methods.push(Method::Ours { context: false });
     }
     let llms = LlmSpec::parse_list(&args.llm).map_err(|e| miette!("--llm: {e}"))?;
-    let latencies = args
-        .latency
-        .split(',')
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| {
-            s.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite() && *v >= 0.0)
-                .ok_or_else(|| miette!("--latency: `{s}` is not a non-negative number of seconds"))
-        })
-        .collect::<Result<Vec<f64>>>()?;
+    let latencies = Latency::parse_list(&args.latency).map_err(|e| miette!("--latency: {e}"))?;
     let filters = args
         .filter
         .iter()
@@ -151,6 +154,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         split: parse_split(&args.split)?,
         methods,
         llms,
+        model: args.model.clone(),
         jobs,
         limit: args.limit,
         filters,
@@ -188,6 +192,7 @@ fn main() -> Result<ExitCode> {
             scenario,
             format,
         }) => dsl_cli::check(&file, scenario.as_deref(), format),
+        Some(Command::Interpret(args)) => interpret_cli::interpret(args),
         Some(Command::Fmt { file }) => dsl_cli::fmt(&file).map(|()| ExitCode::SUCCESS),
         Some(Command::Schema) => {
             use std::io::Write;

@@ -6,10 +6,22 @@
 //! | `ours:no-context` | Mode III, ablation | the same without the scene description in the prompt |
 //! | `single:<planner>` | ablation | one of the five planners for the whole scenario |
 //! | `idm`, `pdm-closed`, `log-replay` | specialized | nuPlan-style baselines, instruction-free |
+//! | `dilu+` | Mode II (behaviour selection) | a behaviour chosen at 1 Hz over the five planners, instruction-free, following the expert route ([`crate::mode2`]) |
+//! | `dilu++` | Mode II (behaviour selection) | the same with the instruction and the history of completed behaviours ([`crate::mode2`]) |
+//! | `mode1` | Mode I (configuration) | planner parameters set once at the start: target lane, speed, headway, stop ([`crate::mode1`]) |
+//! | `diffusion-es-style` | Mode I (reward shaping) | reward terms set once, applied to PDM-Closed's proposals and scorer ([`crate::reward_pdm`]) |
 //!
-//! LLM-based methods take an interpreter backend (`--llm`): `oracle` (the
-//! labelled behaviours, compiled), `rules` (the keyword baseline), or an LLM
-//! backend. Every method runs above the same safety layer and tracker.
+//! LLM-based methods (`ours`, `dilu+`, `dilu++`, `mode1`,
+//! `diffusion-es-style`) take a backend (`--llm`): `oracle` (the labelled
+//! behaviours: the upper bound of each paradigm), `rules` (the keyword
+//! baseline), or an LLM backend. Every method runs above the same safety
+//! layer and tracker.
+//!
+//! `diffusion-es-style` follows Diffusion-ES (Yang et al., CVPR 2024) in
+//! letting the LLM shape the reward that ranks sampled trajectories, but
+//! the trajectories are PDM-Closed's proposals (IDM speed profiles along
+//! lateral offsets, plus one per preferred lane): **PDM proposals replace
+//! the diffusion sampler**, so no learned trajectory model is involved.
 
 pub use crate::llm_spec::LlmSpec;
 use point_planners::PlannerKind;
@@ -32,6 +44,14 @@ pub enum Method {
     PdmClosed,
     /// The expert trajectory.
     LogReplay,
+    /// Mode II, instruction-free, following the expert route (`dilu+`).
+    DiluPlus,
+    /// Mode II with the instruction and the history (`dilu++`).
+    DiluPlusPlus,
+    /// Mode I: planner parameters set once (`mode1`).
+    Mode1,
+    /// LLM reward terms on PDM-Closed's proposals (`diffusion-es-style`).
+    DiffusionEs,
 }
 
 impl Method {
@@ -44,6 +64,10 @@ impl Method {
             "idm" => Method::Idm,
             "pdm-closed" | "pdm_closed" => Method::PdmClosed,
             "log-replay" | "log_replay" => Method::LogReplay,
+            "dilu+" => Method::DiluPlus,
+            "dilu++" => Method::DiluPlusPlus,
+            "mode1" | "mode-1" => Method::Mode1,
+            "diffusion-es-style" | "diffusion-es" => Method::DiffusionEs,
             _ => {
                 if let Some(p) = name.strip_prefix("single:") {
                     let kind = PlannerKind::ALL
@@ -57,7 +81,7 @@ impl Method {
                     Method::Single(kind)
                 } else {
                     return Err(format!(
-                        "unknown method `{name}`; expected ours, ours:no-context, single:<planner>, idm, pdm-closed or log-replay"
+                        "unknown method `{name}`; expected ours, ours:no-context, single:<planner>, idm, pdm-closed, log-replay, dilu+, dilu++, mode1 or diffusion-es-style"
                     ));
                 }
             }
@@ -101,7 +125,14 @@ impl Method {
 
     /// Whether the method calls an interpreter backend.
     pub fn uses_llm(self) -> bool {
-        matches!(self, Method::Ours { .. })
+        matches!(
+            self,
+            Method::Ours { .. }
+                | Method::DiluPlus
+                | Method::DiluPlusPlus
+                | Method::Mode1
+                | Method::DiffusionEs
+        )
     }
 
     /// The category shown in Table 1.
@@ -110,6 +141,9 @@ impl Method {
             Method::Ours { .. } => "Mode III (scheduling)",
             Method::Single(_) => "single planner (ablation)",
             Method::Idm | Method::PdmClosed | Method::LogReplay => "specialized",
+            Method::DiluPlus | Method::DiluPlusPlus => "Mode II (behaviour selection)",
+            Method::Mode1 => "Mode I (configuration)",
+            Method::DiffusionEs => "Mode I (reward shaping)",
         }
     }
 }
@@ -123,6 +157,10 @@ impl fmt::Display for Method {
             Method::Idm => f.write_str("idm"),
             Method::PdmClosed => f.write_str("pdm-closed"),
             Method::LogReplay => f.write_str("log-replay"),
+            Method::DiluPlus => f.write_str("dilu+"),
+            Method::DiluPlusPlus => f.write_str("dilu++"),
+            Method::Mode1 => f.write_str("mode1"),
+            Method::DiffusionEs => f.write_str("diffusion-es-style"),
         }
     }
 }
@@ -133,12 +171,30 @@ mod tests {
 
     #[test]
     fn names_round_trip() {
+        let paradigms = [
+            Method::DiluPlus,
+            Method::DiluPlusPlus,
+            Method::Mode1,
+            Method::DiffusionEs,
+        ];
         for m in Method::defaults()
             .into_iter()
             .chain([Method::Ours { context: false }])
+            .chain(paradigms)
         {
             assert_eq!(Method::parse(&m.to_string()).unwrap(), m);
         }
+        let names: Vec<String> = paradigms.iter().map(|m| m.to_string()).collect();
+        assert_eq!(names, ["dilu+", "dilu++", "mode1", "diffusion-es-style"]);
+        assert!(paradigms.iter().all(|m| m.uses_llm() && m.context()));
+        assert_eq!(Method::DiluPlus.category(), "Mode II (behaviour selection)");
+        assert_eq!(Method::Mode1.category(), "Mode I (configuration)");
+        assert_eq!(Method::DiffusionEs.category(), "Mode I (reward shaping)");
+        assert_eq!(
+            Method::parse_list("dilu+,dilu++,mode1,diffusion-es-style").unwrap(),
+            paradigms
+        );
+        assert!(!Method::defaults().iter().any(|m| paradigms.contains(m)));
         assert_eq!(Method::parse_list("single:*").unwrap().len(), 5);
         let err = Method::parse("single:fly").unwrap_err();
         assert!(err.contains("unknown planner `fly`"), "{err}");

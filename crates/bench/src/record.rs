@@ -91,8 +91,14 @@ pub struct RunRecord {
     pub llm: String,
     /// Model name or `-`.
     pub model: String,
-    /// Modelled LLM latency (s).
+    /// Modelled LLM latency actually applied (s): the fixed, sampled or
+    /// measured delay before the LLM's answer arrived.
     pub latency_s: f64,
+    /// The `--latency` setting the run was made under (`0`, `0.5`,
+    /// `measured`, `lognormal:MU:SIGMA`, ...); the report groups by it.
+    /// Empty in records written before it existed.
+    #[serde(default)]
+    pub latency_model: String,
     /// Labelled intents.
     pub intents: Vec<String>,
     /// Traffic density tag.

@@ -96,18 +96,31 @@ pub struct Summary {
     pub by_intent: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Per method label, per density.
     pub by_density: BTreeMap<String, BTreeMap<String, Aggregate>>,
-    /// Per method label, per modelled latency (s, as text).
+    /// Per method label, per `--latency` setting (`0.5`, `measured`, ...).
     pub by_latency: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Timing of the invocation that wrote this summary.
     pub timing: TimingBlock,
 }
 
-/// The row label of a run: the method, plus its LLM backend for LLM methods.
+/// The row label of a run: the method, plus its LLM backend (and model,
+/// for language models) for LLM methods.
 pub fn label(r: &RunRecord) -> String {
     if r.llm == "-" {
         r.method.clone()
-    } else {
+    } else if r.model == "-" {
         format!("{} [{}]", r.method, r.llm)
+    } else {
+        format!("{} [{} {}]", r.method, r.llm, r.model)
+    }
+}
+
+/// The `--latency` setting of a run (its applied seconds for records
+/// written before the setting was recorded).
+fn latency_label(r: &RunRecord) -> String {
+    if r.latency_model.is_empty() {
+        format!("{}", r.latency_s)
+    } else {
+        r.latency_model.clone()
     }
 }
 
@@ -115,12 +128,19 @@ fn intent_key(r: &RunRecord) -> String {
     r.intents.join("+")
 }
 
-/// Builds the summary of `records` (latency 0 only for Tables 1 and 2 and the
-/// breakdowns; every latency for the sweep).
+/// Builds the summary of `records`: Tables 1 and 2 and the breakdowns use
+/// the runs at latency setting `0` (or, when no run has it, the
+/// alphabetically first setting, e.g. `measured` alone); the sweep uses
+/// every setting.
 pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
     let mut s = Summary {
         timing,
         ..Default::default()
+    };
+    let main_latency = if records.iter().any(|r| latency_label(r) == "0") {
+        "0".to_string()
+    } else {
+        records.iter().map(latency_label).min().unwrap_or_default()
     };
     let mut groups: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
     let mut sweep: BTreeMap<String, BTreeMap<String, Vec<&RunRecord>>> = BTreeMap::new();
@@ -128,10 +148,10 @@ pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
         sweep
             .entry(label(r))
             .or_default()
-            .entry(format!("{}", r.latency_s))
+            .entry(latency_label(r))
             .or_default()
             .push(r);
-        if r.latency_s == 0.0 {
+        if latency_label(r) == main_latency {
             groups.entry(label(r)).or_default().push(r);
         }
         s.categories.insert(label(r), r.category.clone());
@@ -262,9 +282,10 @@ fn latency_table(s: &Summary) -> String {
     for (m, rows) in &s.by_latency {
         let mut rows: Vec<_> = rows.iter().collect();
         rows.sort_by(|a, b| {
+            // Numbers in order, then `measured` and the sampled settings.
             a.0.parse::<f64>()
-                .unwrap_or(0.0)
-                .total_cmp(&b.0.parse::<f64>().unwrap_or(0.0))
+                .unwrap_or(f64::INFINITY)
+                .total_cmp(&b.0.parse::<f64>().unwrap_or(f64::INFINITY))
         });
         for (k, a) in rows {
             let _ = writeln!(

@@ -9,6 +9,7 @@
 //! Records are identical for any `-j`.
 
 use crate::dataset::{self, Intent, Pair, Split};
+use crate::latency::Latency;
 use crate::llm_spec::Backends;
 use crate::method::{LlmSpec, Method};
 use crate::realization::{self, Expected, Thresholds};
@@ -46,6 +47,9 @@ pub enum BenchError {
     /// The selection is empty or invalid.
     #[error("{0}")]
     Selection(String),
+    /// An LLM backend could not be set up.
+    #[error(transparent)]
+    Backend(#[from] crate::llm_spec::BackendError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
@@ -87,7 +91,7 @@ impl Filter {
     }
 
     fn matches(&self, p: &Pair) -> bool {
-        let intent = || p.intents.iter().any(|i| i.as_str() == self.value);
+        let intent = || p.intents.iter().any(|i| i.name() == self.value);
         match self.key.as_deref() {
             Some("intent") => intent(),
             Some("density") => p.tags.density == self.value,
@@ -117,17 +121,20 @@ pub struct RunConfig {
     pub methods: Vec<Method>,
     /// Interpreter backends for LLM-based methods.
     pub llms: Vec<LlmSpec>,
+    /// The model of URL backends (`--model`); also picks among the
+    /// recordings of a `replay:FILE` holding several.
+    pub model: Option<String>,
     /// Worker threads.
     pub jobs: usize,
     /// At most this many pairs (after filtering, in id order).
     pub limit: Option<usize>,
     /// Pair filters (all must match).
     pub filters: Vec<Filter>,
-    /// Seed, recorded with the results (the offline backends are
-    /// deterministic and do not sample).
+    /// Seed: recorded with the results, and the seed of sampled latencies
+    /// (the offline backends are deterministic and do not sample).
     pub seed: u64,
-    /// Modelled LLM latencies (s); the first is the main table's.
-    pub latencies: Vec<f64>,
+    /// Modelled LLM latencies; the first is the main table's.
+    pub latencies: Vec<Latency>,
     /// Output directory.
     pub out_dir: PathBuf,
     /// Show a progress bar.
@@ -141,7 +148,9 @@ struct Job {
     pair: usize,
     method: Method,
     llm: Option<LlmSpec>,
-    latency: f64,
+    /// The model column: the backend's model, `-` offline.
+    model: String,
+    latency: Latency,
 }
 
 /// A scenario with its map, shared by every run on it.
@@ -152,6 +161,7 @@ struct Inputs {
     pairs: Vec<Pair>,
     scenarios: HashMap<String, Loaded>,
     backends: Backends,
+    seed: u64,
 }
 
 /// The result of a bench invocation.
@@ -165,9 +175,17 @@ pub struct Outcome {
     pub resumed: usize,
 }
 
-/// The run key: `pair/method[@llm]/latency`.
-fn key(pair: &Pair, method: Method, llm: Option<&LlmSpec>, latency: f64) -> String {
+/// The run key: `pair/method[@llm[#model]]/latency`; the model is named for
+/// LLM backends only, so offline keys are unchanged.
+fn key(
+    pair: &Pair,
+    method: Method,
+    llm: Option<&LlmSpec>,
+    model: &str,
+    latency: Latency,
+) -> String {
     match llm {
+        Some(l) if model != "-" => format!("{}/{method}@{l}#{model}/{latency}", pair.id),
         Some(l) => format!("{}/{method}@{l}/{latency}", pair.id),
         None => format!("{}/{method}/{latency}", pair.id),
     }
@@ -210,32 +228,37 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         ));
     }
     let latencies = if cfg.latencies.is_empty() {
-        vec![0.0]
+        vec![Latency::ZERO]
     } else {
         cfg.latencies.clone()
     };
+    // Backends first: the keys of LLM runs name the backend's model.
+    let backends = Backends::new(&cfg.llms, cfg.model.as_deref())?;
     let mut jobs = Vec::new();
     for (i, p) in pairs.iter().enumerate() {
         for &m in &cfg.methods {
             if m.uses_llm() {
                 for l in &cfg.llms {
+                    let model = backends.model(l);
                     for &lat in &latencies {
                         jobs.push(Job {
-                            key: key(p, m, Some(l), lat),
+                            key: key(p, m, Some(l), &model, lat),
                             pair: i,
                             method: m,
                             llm: Some(l.clone()),
+                            model: model.clone(),
                             latency: lat,
                         });
                     }
                 }
             } else {
                 jobs.push(Job {
-                    key: key(p, m, None, 0.0),
+                    key: key(p, m, None, "-", Latency::ZERO),
                     pair: i,
                     method: m,
                     llm: None,
-                    latency: 0.0,
+                    model: "-".into(),
+                    latency: Latency::ZERO,
                 });
             }
         }
@@ -285,11 +308,11 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
             }
         }
     }
-    let backends = Backends::new(&cfg.llms).map_err(|e| BenchError::Selection(e.to_string()))?;
     let inputs = Inputs {
         pairs,
         scenarios,
         backends,
+        seed: cfg.seed,
     };
 
     let mut file = std::fs::OpenOptions::new()
@@ -329,7 +352,7 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         todo.par_iter()
             .map(|job| {
                 let rec = match load_errors.get(&inputs.pairs[job.pair].scenario) {
-                    Some(e) => failed_record(job, &inputs.pairs[job.pair], e.clone()),
+                    Some(e) => failed_record(job, &inputs.pairs[job.pair], inputs.seed, e.clone()),
                     None => execute(job, &inputs),
                 };
                 let line = serde_json::to_string(&rec).expect("records serialize");
@@ -440,7 +463,7 @@ pub fn expected_for(pair: &Pair) -> Vec<Expected> {
     out
 }
 
-fn base_record(job: &Job, pair: &Pair) -> RunRecord {
+fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
     RunRecord {
         key: job.key.clone(),
         pair_id: pair.id.clone(),
@@ -450,18 +473,20 @@ fn base_record(job: &Job, pair: &Pair) -> RunRecord {
         method: job.method.to_string(),
         category: job.method.category().to_string(),
         llm: job.llm.as_ref().map_or("-".into(), |l| l.to_string()),
-        model: "-".into(),
-        latency_s: job.latency,
+        model: job.model.clone(),
+        // Sampled latencies are known now; `measured` is set by the driver.
+        latency_s: job.latency.presampled(seed, &pair.id).unwrap_or(0.0),
+        latency_model: job.latency.to_string(),
         intents: pair
             .intents
             .iter()
-            .map(|i| i.as_str().to_string())
+            .map(|i| i.name().to_string())
             .collect(),
         density: pair.tags.density.clone(),
         label: pair
             .behaviours
             .iter()
-            .map(|b| b.as_str().to_string())
+            .map(|b| b.name().to_string())
             .collect(),
         predicted: None,
         intent_correct: None,
@@ -482,10 +507,10 @@ fn base_record(job: &Job, pair: &Pair) -> RunRecord {
     }
 }
 
-fn failed_record(job: &Job, pair: &Pair, error: String) -> RunRecord {
+fn failed_record(job: &Job, pair: &Pair, seed: u64, error: String) -> RunRecord {
     RunRecord {
         error: Some(error),
-        ..base_record(job, pair)
+        ..base_record(job, pair, seed)
     }
 }
 
@@ -536,8 +561,14 @@ pub(crate) struct Drive<'a> {
     pub llm: Option<&'a LlmSpec>,
     /// The invocation's backends, to get interpreters and paradigms from.
     pub backends: &'a Backends,
-    /// Modelled LLM latency (simulated s).
+    /// Modelled LLM latency (simulated s) as known before any call: the
+    /// fixed or sampled delay, 0 for `measured` (use
+    /// [`Drive::applied_latency`] for the delay actually applied).
     pub latency: f64,
+    /// The `--latency` setting of this run.
+    pub latency_model: Latency,
+    /// The invocation's seed (sampled latencies).
+    pub seed: u64,
     /// The scenario for the pair's start lane.
     pub scenario: &'a Arc<Scenario>,
     /// Its map.
@@ -552,11 +583,23 @@ pub(crate) struct Drive<'a> {
     pub trace: &'a mut TraceSummary,
 }
 
+impl Drive<'_> {
+    /// The delay applied when the LLM's answer came from `calls`: the fixed
+    /// or sampled delay, or, for `measured`, the calls' measured latency
+    /// (see [`crate::latency`]). Drivers record it in `rec.latency_s`.
+    pub fn applied_latency(&self, calls: &[point_llm_client::pipeline::CallRecord]) -> f64 {
+        match self.latency_model {
+            Latency::Measured => self.latency_model.applied(self.seed, &self.pair.id, calls),
+            _ => self.latency,
+        }
+    }
+}
+
 /// Executes one run. Never panics on bad data: errors end up in the record.
 fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     let t0 = Instant::now();
     let pair = &inputs.pairs[job.pair];
-    let mut rec = base_record(job, pair);
+    let mut rec = base_record(job, pair, inputs.seed);
     let Some((base, map)) = inputs.scenarios.get(&pair.scenario) else {
         rec.error = Some(format!("scenario `{}` was not loaded", pair.scenario));
         return rec;
@@ -575,13 +618,19 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     let mut trace = TraceSummary::default();
 
     match job.method {
-        Method::Ours { .. } => {
+        Method::Ours { .. }
+        | Method::DiluPlus
+        | Method::DiluPlusPlus
+        | Method::Mode1
+        | Method::DiffusionEs => {
             let mut drive = Drive {
                 pair,
                 method: job.method,
                 llm: job.llm.as_ref(),
                 backends: &inputs.backends,
-                latency: job.latency,
+                latency: rec.latency_s,
+                latency_model: job.latency,
+                seed: inputs.seed,
                 scenario: &scenario,
                 map,
                 sim: &mut sim,
@@ -589,7 +638,13 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
                 rec: &mut rec,
                 trace: &mut trace,
             };
-            if let Err(e) = crate::scheduled::drive(&mut drive) {
+            let driven = match job.method {
+                Method::DiluPlus | Method::DiluPlusPlus => crate::mode2::drive(&mut drive),
+                Method::Mode1 => crate::mode1::drive(&mut drive),
+                Method::DiffusionEs => crate::reward_pdm::drive(&mut drive),
+                _ => crate::scheduled::drive(&mut drive),
+            };
+            if let Err(e) = driven {
                 rec.error = Some(e);
                 return rec;
             }

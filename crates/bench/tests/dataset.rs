@@ -613,13 +613,15 @@ fn scenarios_replay_in_the_simulator_and_continue_under_idm() {
     for r in generator::recipes().iter().take(7) {
         let s = &scenarios()[&r.name];
         let inst = instantiate(s, start::default_lane(s).unwrap()).unwrap();
-        let mut sim = Simulation::from_scenario(inst.clone(), TrafficMode::AsRecorded).unwrap();
         let steps = inst.steps();
-        for _ in 0..steps + 10 {
-            sim.step(EgoCommand::default());
+        // Replayed as logged (non-reactive: the coasting ego here is not
+        // the expert the traffic was recorded against, and reactive agents
+        // would hand over early), the agents are where the recording says.
+        let mut replay = Simulation::from_scenario(inst.clone(), TrafficMode::NonReactive).unwrap();
+        for _ in 0..steps {
+            replay.step(EgoCommand::default());
         }
-        let h = sim.history();
-        // During the log the agents are where the recording says.
+        let h = replay.history();
         for k in [0usize, steps as usize / 2, steps as usize] {
             for (obs, spec) in h.observations[k].agents.iter().zip(&inst.agents) {
                 assert_eq!(obs.id, spec.id);
@@ -631,7 +633,13 @@ fn scenarios_replay_in_the_simulator_and_continue_under_idm() {
                 );
             }
         }
-        // After it, IDM drives them on: every agent is still there and moved.
+        // As recorded (log, then IDM), IDM drives them on after the log:
+        // every agent is still there and moved.
+        let mut sim = Simulation::from_scenario(inst.clone(), TrafficMode::AsRecorded).unwrap();
+        for _ in 0..steps + 10 {
+            sim.step(EgoCommand::default());
+        }
+        let h = sim.history();
         let end = &h.observations[steps as usize];
         let after = h.observations.last().unwrap();
         assert_eq!(after.agents.len(), inst.agents.len(), "{}", s.name);

@@ -29,7 +29,8 @@ pub struct LocalConfig {
     pub model: PathBuf,
     /// CPU threads for generation (`-t`).
     pub threads: usize,
-    /// Context size in tokens (`-c`).
+    /// Context size in tokens (`-c`), shared by prompt and reply (the server runs one
+    /// slot). See [`LocalConfig::DEFAULT_CTX`].
     pub ctx_size: u32,
     /// Limit on spawning the server and loading the model.
     pub startup_timeout: Duration,
@@ -43,10 +44,22 @@ impl LocalConfig {
     /// Environment variable overriding [`LocalConfig::model`].
     pub const MODEL_ENV: &'static str = "POINT_LOCAL_MODEL";
 
+    /// The default context size, 8192 tokens: SmolLM2-135M's training context.
+    ///
+    /// This departs from the `-c 2048` of the original spawn line on purpose: the
+    /// interpretation prompt (system prompt with the DSL reference and compiled few-shot
+    /// examples, plus the scene) is about 3,000 tokens, a reply may use up to
+    /// [`crate::pipeline::RequestOptions::max_tokens`] (2048), and the repair round resends the
+    /// conversation with the first reply and the findings: 2048 tokens cannot hold even the
+    /// prompt plus a full-length reply. 8192 holds the repair round of a full-length reply
+    /// and costs KV-cache memory (30 layers × 3 KV heads × 64 dims × K and V × f16 = 23 KB
+    /// per token, about 190 MB), not time.
+    pub const DEFAULT_CTX: u32 = 8192;
+
     /// Paths from `POINT_LLAMA_SERVER` / `POINT_LOCAL_MODEL`, defaulting to
     /// `~/.cache/point/llama/llama-server` and
     /// `~/.cache/point/models/SmolLM2-135M-Instruct.Q4_1.gguf`; all available cores,
-    /// context 2048, 60 s startup and 120 s request timeouts.
+    /// context [`LocalConfig::DEFAULT_CTX`], 60 s startup and 120 s request timeouts.
     pub fn from_env() -> Self {
         let cache = std::env::var_os("HOME")
             .map_or_else(|| PathBuf::from("."), PathBuf::from)
@@ -60,7 +73,7 @@ impl LocalConfig {
                 cache.join("models/SmolLM2-135M-Instruct.Q4_1.gguf"),
             ),
             threads: std::thread::available_parallelism().map_or(2, usize::from),
-            ctx_size: 2048,
+            ctx_size: Self::DEFAULT_CTX,
             startup_timeout: Duration::from_secs(60),
             request_timeout: Duration::from_secs(120),
         }

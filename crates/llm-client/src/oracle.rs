@@ -81,6 +81,21 @@ impl Intent {
     pub fn is_terminal(self) -> bool {
         matches!(self, Intent::Stop | Intent::PullOver)
     }
+
+    /// Whether the intent is a lateral manoeuvre (`change_left`, `change_right`,
+    /// `pull_over`, `overtake`).
+    pub fn is_lateral(self) -> bool {
+        matches!(
+            self,
+            Intent::ChangeLeft | Intent::ChangeRight | Intent::PullOver | Intent::Overtake
+        )
+    }
+}
+
+impl std::fmt::Display for Intent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// The road part of a scene that the label rule needs.

@@ -1174,7 +1174,8 @@ pub async fn interpret_file(
 /// Reads `{"id","instruction","context":{"lane_count","ego_lane"}}` lines from `input`,
 /// interprets each in a scene-graph-free context (lane count and ego lane only) and writes
 /// `{"id","behaviors","schedule","diagnostics","fallback"}` lines to `out`, in input order.
-/// The whole input is validated before the first instruction is interpreted.
+/// The whole input is validated before the first instruction is interpreted; each output
+/// line is written and flushed as soon as it (and every line before it) is done.
 pub async fn interpret_file_with(
     interpreter: &dyn Interpreter,
     input: &Path,
@@ -1182,6 +1183,7 @@ pub async fn interpret_file_with(
     options: &InterpretOptions,
 ) -> Result<InterpretSummary, InterpretFileError> {
     use futures_util::stream::{self, StreamExt};
+    use std::io::Write;
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| InterpretFileError::Io { path, source }
@@ -1209,7 +1211,19 @@ pub async fn interpret_file_with(
         }
         lines.push(parsed);
     }
-    let records: Vec<(String, InterpretationRecord)> = stream::iter(lines.iter())
+    // Outputs are written (and flushed) line by line as they complete, in input order, so an
+    // interrupted run keeps every prediction already made.
+    let create = |path: &Path| {
+        std::fs::File::create(path)
+            .map(std::io::BufWriter::new)
+            .map_err(io(path))
+    };
+    let mut predictions = create(out)?;
+    let mut full = match &options.records {
+        Some(path) => Some((path.as_path(), create(path)?)),
+        None => None,
+    };
+    let mut results = stream::iter(lines.iter())
         .map(|line| async move {
             let ctx = Context {
                 lane_count: Some(line.context.lane_count),
@@ -1221,13 +1235,9 @@ pub async fn interpret_file_with(
                 .await;
             (line.id.clone(), record)
         })
-        .buffered(options.concurrency.max(1))
-        .collect()
-        .await;
+        .buffered(options.concurrency.max(1));
     let mut summary = InterpretSummary::default();
-    let mut predictions = String::new();
-    let mut full = String::new();
-    for (id, record) in &records {
+    while let Some((id, record)) = results.next().await {
         summary.total += 1;
         summary.calls += record.calls.len();
         summary.usage.prompt_tokens += record.usage.prompt_tokens;
@@ -1240,17 +1250,17 @@ pub async fn interpret_file_with(
         } else {
             summary.accepted_first += 1;
         }
-        let output = InterpretOutput::from_record(id.clone(), record);
-        predictions.push_str(&serde_json::to_string(&output).expect("outputs serialize"));
-        predictions.push('\n');
-        if options.records.is_some() {
-            full.push_str(&serde_json::to_string(record).expect("records serialize"));
-            full.push('\n');
+        let output = InterpretOutput::from_record(id, &record);
+        let line = serde_json::to_string(&output).expect("outputs serialize");
+        writeln!(predictions, "{line}")
+            .and_then(|()| predictions.flush())
+            .map_err(io(out))?;
+        if let Some((path, file)) = full.as_mut() {
+            let line = serde_json::to_string(&record).expect("records serialize");
+            writeln!(file, "{line}")
+                .and_then(|()| file.flush())
+                .map_err(io(path))?;
         }
-    }
-    std::fs::write(out, predictions).map_err(io(out))?;
-    if let Some(path) = &options.records {
-        std::fs::write(path, full).map_err(io(path))?;
     }
     Ok(summary)
 }

@@ -177,3 +177,58 @@ async fn bad_input_lines_are_named() {
         .unwrap_err();
     assert!(matches!(err, InterpretFileError::Io { .. }), "{err:?}");
 }
+
+/// Answers like the rules baseline, except that it never answers "Stop right here, now!".
+struct HangsOnStop;
+
+#[async_trait::async_trait]
+impl point_llm_client::pipeline::Interpreter for HangsOnStop {
+    fn method(&self) -> &str {
+        "hangs"
+    }
+
+    async fn interpret(
+        &self,
+        instruction: &str,
+        scene: Option<&point_sim::scene_graph::SceneGraph>,
+        ctx: &Context,
+        with_context: bool,
+    ) -> point_llm_client::pipeline::InterpretationRecord {
+        if instruction.starts_with("Stop right here") {
+            std::future::pending::<()>().await;
+        }
+        RulesInterpreter
+            .interpret(instruction, scene, ctx, with_context)
+            .await
+    }
+}
+
+#[tokio::test]
+async fn finished_predictions_are_on_disk_before_the_run_ends() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.jsonl");
+    std::fs::write(&input, INPUT).unwrap();
+    let out = dir.path().join("out.jsonl");
+    let options = InterpretOptions {
+        concurrency: 1,
+        ..InterpretOptions::default()
+    };
+    // The second instruction never gets an answer; the run is abandoned after a while.
+    let run = interpret_file_with(&HangsOnStop, &input, &out, &options);
+    let abandoned = tokio::time::timeout(std::time::Duration::from_millis(500), run).await;
+    assert!(abandoned.is_err(), "the run cannot finish");
+    // The first prediction survived the interruption.
+    let lines = read(&out);
+    assert_eq!(lines.len(), 1);
+    assert_eq!(lines[0].id, "a");
+    assert_eq!(
+        lines[0].behaviors,
+        [
+            Behaviour::ChangeLeft,
+            Behaviour::Accelerate,
+            Behaviour::ChangeRight,
+            Behaviour::ChangeRight,
+            Behaviour::Decelerate
+        ]
+    );
+}

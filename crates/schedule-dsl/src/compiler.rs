@@ -22,6 +22,18 @@ pub const TTC_REAR: f64 = 4.0;
 pub const ACCEL: f64 = 1.5;
 /// Deceleration used by compiled `decelerate` steps (m/s²).
 pub const DECEL: f64 = 2.0;
+/// The least speed a compiled `decelerate` step takes off (m/s): the
+/// realization criterion's 2 m/s plus a 0.5 m/s margin.
+pub const SPEED_DROP: f64 = 2.5;
+/// The speed a `decelerate` step whose entry speed is unknown brakes
+/// towards (m/s): low enough to be below any speed the ego may have then,
+/// and not 0, which would mean a stop.
+pub const SLOW_FLOOR: f64 = 1.0;
+/// How long a `decelerate` step whose entry speed is unknown brakes (s):
+/// [`SPEED_DROP`] at [`DECEL`], plus 0.5 s for the planner and tracker to
+/// respond and 1 s for a preceding lane change to settle (its completion
+/// may be judged up to a second after its step ends).
+pub const SLOW_HOLD: f64 = SPEED_DROP / DECEL + 1.5;
 
 fn q(value: f64, unit: Unit) -> Quantity {
     Quantity::value(value, unit)
@@ -35,6 +47,10 @@ fn done_status() -> Predicate {
 
 fn round_half(v: f64) -> f64 {
     (v * 2.0).round() / 2.0
+}
+
+fn floor_half(v: f64) -> f64 {
+    (v * 2.0).floor() / 2.0
 }
 
 /// Compiles a behaviour sequence into a schedule. An empty sequence gives
@@ -174,29 +190,54 @@ fn step(
                 (dv.max(0.0) / ACCEL + 3.0).max(3.0).min(horizon),
             )
         }
-        Behaviour::Decelerate => {
-            let reference = known_speed.unwrap_or(limit).min(limit);
-            let target = round_half(0.5 * reference);
-            let reached = target + 0.5;
-            let done = match known_speed {
-                Some(v) if v <= reached => done_status(),
-                _ => Predicate::any(vec![
-                    done_status(),
-                    Predicate::compare(Quantity::Speed, CmpOp::Le, q(reached, Unit::MPerS)),
-                ]),
-            };
-            simple(
+        Behaviour::Decelerate => match known_speed {
+            // The entry speed is known: to half of it (capped at the limit),
+            // but done (within the 0.5 m/s tolerance) at least SPEED_DROP
+            // lower; from under SPEED_DROP + 0.5 m/s that is a stop.
+            Some(v) => {
+                let reference = v.min(limit);
+                let target = round_half(0.5 * reference)
+                    .min(floor_half(reference - SPEED_DROP - 0.5))
+                    .max(0.0);
+                let reached = target + 0.5;
+                let done = if v <= reached {
+                    done_status()
+                } else {
+                    Predicate::any(vec![
+                        done_status(),
+                        Predicate::compare(Quantity::Speed, CmpOp::Le, q(reached, Unit::MPerS)),
+                    ])
+                };
+                simple(
+                    PlannerCall::Decelerate {
+                        target_speed: target,
+                        decel: DECEL,
+                        stop_at: None,
+                    },
+                    done,
+                    ((reference - target).max(0.0) / DECEL + 3.0)
+                        .max(3.0)
+                        .min(horizon),
+                )
+            }
+            // Unknown (a later step: earlier steps and traffic set it). No
+            // fixed speed target is sure to lie below it, and the language
+            // has no "speed at step start", so brake towards SLOW_FLOOR for
+            // SLOW_HOLD seconds, which takes off at least SPEED_DROP from
+            // any speed above it.
+            None => simple(
                 PlannerCall::Decelerate {
-                    target_speed: target,
+                    target_speed: SLOW_FLOOR,
                     decel: DECEL,
                     stop_at: None,
                 },
-                done,
-                ((reference - target).max(0.0) / DECEL + 3.0)
-                    .max(3.0)
-                    .min(horizon),
-            )
-        }
+                Predicate::any(vec![
+                    done_status(),
+                    Predicate::compare(Quantity::Elapsed, CmpOp::Ge, q(SLOW_HOLD, Unit::S)),
+                ]),
+                (SLOW_HOLD + 3.0).min(horizon),
+            ),
+        },
     }
 }
 

@@ -2,7 +2,7 @@
 //! sequence that stays on the road in its context.
 
 use point_schedule_dsl::ast::*;
-use point_schedule_dsl::compiler::{GAP_FRONT, GAP_REAR, is_legal};
+use point_schedule_dsl::compiler::{GAP_FRONT, GAP_REAR, SLOW_FLOOR, SLOW_HOLD, is_legal};
 use point_schedule_dsl::{Context, check, compile, syntax};
 use proptest::prelude::*;
 
@@ -88,15 +88,23 @@ fn speed_targets_respect_the_limit_and_the_start_speed() {
     );
     // (20 - 12) / 1.5 + 3 s
     assert!((s.steps[0].timeout.after - (8.0 / 1.5 + 3.0)).abs() < 1e-12);
-    // Later steps do not know the speed: half the limit.
+    // Later steps do not know the speed, and no fixed target is sure to be
+    // below it: brake towards 1 m/s for 2.5/2 + 1.5 = 2.75 s.
     assert_eq!(
         s.steps[1].plan,
         PlannerCall::Decelerate {
-            target_speed: 10.0,
+            target_speed: SLOW_FLOOR,
             decel: 2.0,
             stop_at: None
         }
     );
+    assert_eq!(SLOW_FLOOR, 1.0);
+    assert!((SLOW_HOLD - 2.75).abs() < 1e-12);
+    assert_eq!(
+        syntax::printer::predicate(&s.steps[1].done),
+        "any(planner_is(done), elapsed >= 2.75 s)"
+    );
+    assert!((s.steps[1].timeout.after - 5.75).abs() < 1e-12);
     // Already at the limit: done when the planner says so, not "speed >= ..."
     // (which would hold at once).
     let fast = Context::road(2, 0, 20.0, 15.0).with_ego_speed(20.0);
@@ -105,6 +113,35 @@ fn speed_targets_respect_the_limit_and_the_start_speed() {
         syntax::printer::predicate(&s.steps[0].done),
         "planner_is(done)"
     );
+}
+
+#[test]
+fn a_known_speed_decelerate_takes_off_half_but_at_least_the_drop() {
+    let decel = |v: f64| {
+        let ctx = Context::road(2, 0, 20.0, 15.0).with_ego_speed(v);
+        let s = compile(&[Behaviour::Decelerate], &ctx);
+        let PlannerCall::Decelerate { target_speed, .. } = s.steps[0].plan else {
+            panic!("{:?}", s.steps[0].plan)
+        };
+        (target_speed, syntax::printer::predicate(&s.steps[0].done))
+    };
+    // Fast: half the speed (12.3 / 2 = 6.15, to the nearest 0.5), done at
+    // the target plus the 0.5 m/s tolerance.
+    assert_eq!(
+        decel(12.3),
+        (6.0, "any(planner_is(done), speed <= 6.5 m/s)".into())
+    );
+    // Above the limit: half the limit.
+    assert_eq!(decel(25.0).0, 10.0);
+    // Slow: half of 5 m/s would be done at 3 m/s, only 2 m/s lower; the
+    // target is 5 − 2.5 − 0.5 = 2 m/s, done at 2.5 m/s, 2.5 m/s lower.
+    assert_eq!(
+        decel(5.0),
+        (2.0, "any(planner_is(done), speed <= 2.5 m/s)".into())
+    );
+    assert_eq!(decel(5.2).0, 2.0);
+    // Under 3 m/s only a stop takes 2 m/s off.
+    assert_eq!(decel(2.5).0, 0.0);
 }
 
 #[test]

@@ -85,6 +85,28 @@ struct Occupant {
     s: f64,
     half_length: f64,
     v: f64,
+    /// Whether it replays its log (then the logs of those behind it were
+    /// recorded against it, and they need not react to it).
+    logged: bool,
+}
+
+/// Where a replaying agent is: its lane's position in the map and its
+/// Frenet coordinates on that lane.
+#[derive(Debug, Clone, Copy)]
+struct ReplayAt {
+    lane: usize,
+    s: f64,
+    d: f64,
+    heading_error: f64,
+}
+
+/// The nearest object ahead of an agent: bumper-to-bumper gap, speed along
+/// the lane, and whether it replays its log.
+#[derive(Debug, Clone, Copy)]
+struct Leader {
+    gap: f64,
+    v: f64,
+    logged: bool,
 }
 
 /// The simulator.
@@ -102,6 +124,9 @@ pub struct Simulation {
     /// Per lane (by position), the occupants sorted by `s`; reused between
     /// ticks so stepping does not allocate a map per tick.
     occupancy: Vec<Vec<Occupant>>,
+    /// Per agent, where a replaying agent's centre is this tick, from the
+    /// occupancy pass; reused between ticks.
+    replay_at: Vec<Option<ReplayAt>>,
 }
 
 /// Lateral offset relaxation time constant for IDM agents (s).
@@ -110,6 +135,22 @@ const LATERAL_RELAX: f64 = 2.0;
 const LEADER_LOOKAHEAD: f64 = 150.0;
 /// How far from a centerline an agent may be to be put on that lane (m).
 const SNAP_DISTANCE: f64 = 3.0;
+/// A `LogThenIdm` agent hands over to IDM before its log ends when the
+/// object ahead of it does not replay a log (the ego, or an agent already
+/// under IDM) and IDM, reacting to that object, would accelerate at least
+/// this much less than the log does (m/s²): its log was recorded against a
+/// different world ahead and would drive it into what is really there.
+pub const HANDOVER_MARGIN: f64 = 0.3;
+/// A replaying `LogThenIdm` agent whose log moves it towards a neighbour
+/// lane (lateral speed above [`CHANGE_LATERAL_SPEED`]) abandons that lane
+/// change, and hands over to IDM in the lane it is still in, when the
+/// nearest object behind it in the neighbour lane does not replay a log and
+/// would have to brake harder than this under IDM (m/s²): MOBIL's safety
+/// criterion with the dataset traffic model's b_safe.
+pub const CUT_IN_SAFE_DECEL: f64 = 3.0;
+/// Lateral speed over the lane above which a replaying agent counts as
+/// changing lanes (m/s).
+pub const CHANGE_LATERAL_SPEED: f64 = 0.2;
 
 impl Simulation {
     /// Starts a run of `scenario` on `map` (built from the scenario; shared
@@ -146,6 +187,7 @@ impl Simulation {
             .map(|l| l.successors.first().and_then(|&n| map.position(n)))
             .collect();
         let occupancy = vec![Vec::new(); map.lanes().len()];
+        let replay_at = vec![None; scenario.agents.len()];
         let mut sim = Self {
             model: KinematicBicycle::new(scenario.ego.vehicle),
             ego: scenario.ego.initial,
@@ -161,6 +203,7 @@ impl Simulation {
             agents,
             first_successor,
             occupancy,
+            replay_at,
         };
         sim.activate_agents();
         let obs = sim.observation();
@@ -302,18 +345,21 @@ impl Simulation {
     }
 
     /// Fills `occ` (per lane position) with every object that can lead an
-    /// IDM agent, sorted per lane by `s`.
-    fn fill_occupancy(&self, occ: &mut [Vec<Occupant>]) {
+    /// IDM agent, sorted per lane by `s`, and `replay_at` (per agent) with
+    /// where each replaying agent is.
+    fn fill_occupancy(&self, occ: &mut [Vec<Occupant>], replay_at: &mut [Option<ReplayAt>]) {
         for list in occ.iter_mut() {
             list.clear();
         }
-        for a in &self.agents {
+        for (a, at) in self.agents.iter().zip(replay_at.iter_mut()) {
+            *at = None;
             match a.motion {
                 Motion::Idm { lane, s, .. } => {
                     occ[lane].push(Occupant {
                         s,
                         half_length: a.half_length,
                         v: a.state.v,
+                        logged: false,
                     });
                 }
                 Motion::Replay => {
@@ -324,6 +370,13 @@ impl Simulation {
                             s: hit.frenet.s,
                             half_length: a.half_length,
                             v: a.state.v * hit.frenet.heading_error.cos(),
+                            logged: true,
+                        });
+                        *at = Some(ReplayAt {
+                            lane,
+                            s: hit.frenet.s,
+                            d: hit.frenet.d,
+                            heading_error: hit.frenet.heading_error,
                         });
                     }
                 }
@@ -353,6 +406,7 @@ impl Simulation {
                 s: f.s,
                 half_length: params.length / 2.0,
                 v: self.ego.v * f.heading_error.cos(),
+                logged: false,
             });
         }
         for list in occ.iter_mut() {
@@ -362,22 +416,20 @@ impl Simulation {
         }
     }
 
-    /// Gap and speed of the nearest object ahead of (lane, s) within the
-    /// lookahead, following first successors.
-    fn leader(
-        &self,
-        occ: &[Vec<Occupant>],
-        lane: usize,
-        s: f64,
-        half_len: f64,
-    ) -> Option<(f64, f64)> {
+    /// The nearest object ahead of (lane, s) within the lookahead,
+    /// following first successors.
+    fn leader(&self, occ: &[Vec<Occupant>], lane: usize, s: f64, half_len: f64) -> Option<Leader> {
         let mut offset = 0.0;
         let mut cur = lane;
         for _ in 0..8 {
             let list = &occ[cur];
             let k = list.partition_point(|o| o.s + offset <= s + 1e-6);
             if let Some(o) = list.get(k) {
-                return Some((o.s + offset - s - o.half_length - half_len, o.v));
+                return Some(Leader {
+                    gap: o.s + offset - s - o.half_length - half_len,
+                    v: o.v,
+                    logged: o.logged,
+                });
             }
             offset += self.map.lanes()[cur].length();
             if offset - s > LEADER_LOOKAHEAD {
@@ -397,7 +449,9 @@ impl Simulation {
     ) -> (AgentState, Motion) {
         let lanes = self.map.lanes();
         let v0 = a.idm.target_speed.unwrap_or(lanes[lane].speed_limit);
-        let leader = self.leader(occ, lane, s, a.half_length);
+        let leader = self
+            .leader(occ, lane, s, a.half_length)
+            .map(|l| (l.gap, l.v));
         let acc = a.idm.accel(a.state.v, v0, leader);
         let v = (a.state.v + acc * DT).max(0.0);
         let mut s = s + 0.5 * (a.state.v + v) * DT;
@@ -435,17 +489,99 @@ impl Simulation {
         }
     }
 
+    /// Whether the replaying `LogThenIdm` agent `a`, at `at` this tick and
+    /// at `next` in its log, should hand over to IDM now, in the lane it is
+    /// in: see [`HANDOVER_MARGIN`] and [`CUT_IN_SAFE_DECEL`].
+    fn hands_over_early(
+        &self,
+        occ: &[Vec<Occupant>],
+        a: &AgentRuntime,
+        at: ReplayAt,
+        next: &AgentState,
+    ) -> bool {
+        at.heading_error.abs() < std::f64::consts::FRAC_PI_2
+            && (self.cuts_in(occ, a, at) || self.runs_into_leader(occ, a, at, next))
+    }
+
+    /// Whether IDM, reacting to a leader that does not replay a log, would
+    /// accelerate [`HANDOVER_MARGIN`] less than the log does.
+    fn runs_into_leader(
+        &self,
+        occ: &[Vec<Occupant>],
+        a: &AgentRuntime,
+        at: ReplayAt,
+        next: &AgentState,
+    ) -> bool {
+        let Some(lead) = self.leader(occ, at.lane, at.s, a.half_length) else {
+            return false;
+        };
+        if lead.logged {
+            return false;
+        }
+        let v0 = a
+            .idm
+            .target_speed
+            .unwrap_or(self.map.lanes()[at.lane].speed_limit);
+        let reacting = a.idm.accel(a.state.v, v0, Some((lead.gap, lead.v)));
+        let logged = (next.v - a.state.v) / DT;
+        reacting < logged - HANDOVER_MARGIN
+    }
+
+    /// Whether the log moves the agent into a neighbour lane in front of
+    /// an object that does not replay a log and would have to brake harder
+    /// than [`CUT_IN_SAFE_DECEL`] (IDM with nuPlan's agent defaults).
+    fn cuts_in(&self, occ: &[Vec<Occupant>], a: &AgentRuntime, at: ReplayAt) -> bool {
+        let lateral = a.state.v * at.heading_error.sin();
+        let lane = &self.map.lanes()[at.lane];
+        let side = if lateral > CHANGE_LATERAL_SPEED {
+            lane.left
+        } else if lateral < -CHANGE_LATERAL_SPEED {
+            lane.right
+        } else {
+            None
+        };
+        let Some(nb) = side.and_then(|id| self.map.position(id)) else {
+            return false;
+        };
+        let neighbour = &self.map.lanes()[nb];
+        let f = neighbour.to_frenet(&a.state.pose);
+        let list = &occ[nb];
+        let k = list.partition_point(|o| o.s < f.s);
+        let Some(follower) = k.checked_sub(1).map(|j| list[j]) else {
+            return false;
+        };
+        if follower.logged {
+            return false;
+        }
+        let gap = f.s - follower.s - follower.half_length - a.half_length;
+        let v_along = a.state.v * f.heading_error.cos();
+        let braking =
+            IdmParams::NUPLAN_AGENT.accel(follower.v, neighbour.speed_limit, Some((gap, v_along)));
+        braking < -CUT_IN_SAFE_DECEL
+    }
+
     fn advance_agents(&mut self) {
         let next_step = self.step + 1;
         let mut occ = std::mem::take(&mut self.occupancy);
-        self.fill_occupancy(&mut occ);
-        for i in 0..self.agents.len() {
+        let mut replay_at = std::mem::take(&mut self.replay_at);
+        self.fill_occupancy(&mut occ, &mut replay_at);
+        for (i, &at) in replay_at.iter().enumerate() {
             let a = &self.agents[i];
             let upd = match a.motion {
                 Motion::Idm { lane, s, d } => self.idm_step(&occ, a, (lane, s, d)),
                 Motion::Replay => {
                     let spec = self.spec(a);
                     match spec.recording.at(next_step) {
+                        // Something that does not follow the log is in the
+                        // way: hand over to IDM in this tick, from the
+                        // current state, so the motion stays continuous.
+                        Some(next)
+                            if a.policy == AgentPolicy::LogThenIdm
+                                && let Some(at) = at
+                                && self.hands_over_early(&occ, a, at, next) =>
+                        {
+                            self.idm_step(&occ, a, (at.lane, at.s, at.d))
+                        }
                         Some(&st) => (st, Motion::Replay),
                         // The log has ended: LogThenIdm hands over to IDM in
                         // this very tick, so the motion stays continuous;
@@ -465,6 +601,7 @@ impl Simulation {
             a.motion = upd.1;
         }
         self.occupancy = occ;
+        self.replay_at = replay_at;
     }
 
     fn observation(&self) -> Observation {

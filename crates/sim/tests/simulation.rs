@@ -630,3 +630,146 @@ fn non_finite_commands_are_neutralised() {
     assert_eq!(s.step_index(), 1);
     assert!((s.time() - 0.1).abs() < 1e-12);
 }
+
+#[test]
+fn log_then_idm_hands_over_early_when_the_ego_is_in_the_way() {
+    let map = straight_road(1, 3.5, 300.0, 15.0);
+    // Two cars whose logs drive at 10 m/s straight through the standing
+    // ego (rear axle at x = 60): the first from x = 0, the second 20 m
+    // behind it.
+    let first: Vec<AgentState> = (0..150).map(|k| st(k as f64, 0.0, 0.0, 10.0)).collect();
+    let second: Vec<AgentState> = (0..150)
+        .map(|k| st(k as f64 - 20.0, 0.0, 0.0, 10.0))
+        .collect();
+    let ego = EgoState::at(Pose::new(60.0, 0.0, 0.0), 0.0);
+    let agents = vec![
+        agent(1, AgentPolicy::LogThenIdm, 0, first.clone()),
+        agent(2, AgentPolicy::LogThenIdm, 0, second.clone()),
+    ];
+    let mut s = sim(scenario(map, ego, agents, 15.0), TrafficMode::AsRecorded);
+    run(&mut s, 149, EgoCommand::default());
+    let h = s.history();
+    // Gap from car 1 (centre x, half length 2.25) to the ego's rear bumper
+    // at 60 + 1.461 − 5.176/2 = 58.873.
+    let gap = |x: f64| 58.873 - x - 2.25;
+    // The log accelerates at 0; IDM towards the 15 m/s limit, with the
+    // standing ego ahead, gives 0.8025 − (51.355/gap)² (s* = 1 + 15 + 100/√8).
+    // At step 7 (gap 49.62 m) that is −0.27 m/s², within the 0.3 m/s²
+    // margin; at step 8 (gap 48.62 m) −0.31 m/s²: car 1 hands over in the
+    // tick from step 8.
+    assert!(idm(10.0, 15.0, Some((gap(7.0), 0.0))) > -0.3);
+    assert!(idm(10.0, 15.0, Some((gap(8.0), 0.0))) < -0.3);
+    for (k, want) in first.iter().enumerate().take(9) {
+        assert_eq!(find(h, k, 1).unwrap().pose, want.pose, "step {k}");
+    }
+    let v9 = 10.0 + DT * idm(10.0, 15.0, Some((gap(8.0), 0.0)));
+    let at9 = find(h, 9, 1).unwrap();
+    assert!((at9.v - v9).abs() < 1e-9, "{} vs {v9}", at9.v);
+    assert!((at9.pose.x - (8.0 + 0.5 * (10.0 + v9) * DT)).abs() < 1e-9);
+    // Car 2 replays while its leader (car 1) replays, then reacts to car 1
+    // once car 1 is under IDM; neither runs into what is ahead.
+    for (k, want) in second.iter().enumerate().take(10) {
+        assert_eq!(find(h, k, 2).unwrap().pose, want.pose, "step {k}");
+    }
+    assert!((0..150).any(|k| find(h, k, 2).unwrap().pose != second[k].pose));
+    for o in &h.observations {
+        let c1 = o.agents.iter().find(|a| a.id == 1).unwrap();
+        let c2 = o.agents.iter().find(|a| a.id == 2).unwrap();
+        assert!(
+            !c1.bounding_box().intersects(&ego_box(&o.ego)),
+            "step {}",
+            o.step
+        );
+        assert!(
+            !c2.bounding_box().intersects(&c1.bounding_box()),
+            "step {}",
+            o.step
+        );
+    }
+    // Car 1 comes to a stop about IDM's 1 m standstill gap behind the ego.
+    let stop = find(h, 149, 1).unwrap();
+    assert!(
+        (gap(stop.pose.x) - 1.0).abs() <= 0.5 && stop.v < 0.1,
+        "{stop:?}"
+    );
+    // Car 2 stops behind car 1 with at least that gap.
+    let stop2 = find(h, 149, 2).unwrap();
+    let gap21 = stop.pose.x - stop2.pose.x - 4.5;
+    assert!(gap21 >= 0.5 && stop2.v < 0.1, "{gap21} {stop2:?}");
+}
+
+#[test]
+fn log_then_idm_keeps_its_log_behind_a_faster_ego() {
+    let map = straight_road(1, 3.5, 600.0, 15.0);
+    // The ego drives away at about 12 m/s, 40 m ahead of a car logged at
+    // 10 m/s: IDM would not brake harder than the log, so the log replays.
+    let car: Vec<AgentState> = (0..100).map(|k| st(k as f64, 0.0, 0.0, 10.0)).collect();
+    let ego = EgoState::at(Pose::new(45.0, 0.0, 0.0), 12.0);
+    let agents = vec![agent(1, AgentPolicy::LogThenIdm, 0, car.clone())];
+    let mut s = sim(scenario(map, ego, agents, 10.0), TrafficMode::AsRecorded);
+    run(&mut s, 99, EgoCommand::default());
+    let h = s.history();
+    for (k, want) in car.iter().enumerate() {
+        assert_eq!(find(h, k, 1).unwrap().pose, want.pose, "step {k}");
+    }
+}
+
+#[test]
+fn log_then_idm_abandons_a_cut_in_in_front_of_the_ego() {
+    let map = straight_road(2, 3.5, 400.0, 15.0);
+    // The ego drives at 10 m/s in lane 0 (y = 0). A car beside it in lane 1
+    // (y = 3.5), 1.7 m ahead bumper to bumper, also at 10 m/s, has a log
+    // that moves it into lane 0 between steps 10 and 40.
+    let vy = 3.5 / 3.0;
+    let heading = -(vy / 10.0f64).atan();
+    let car: Vec<AgentState> = (0..150)
+        .map(|k| {
+            let x = 58.0 + k as f64;
+            match k {
+                0..10 => st(x, 3.5, 0.0, 10.0),
+                10..40 => st(x, 3.5 - vy * 0.1 * (k - 10) as f64, heading, 10.0),
+                _ => st(x, 0.0, 0.0, 10.0),
+            }
+        })
+        .collect();
+    let ego = EgoState::at(Pose::new(50.0, 0.0, 0.0), 10.0);
+    let make = |policy| {
+        let agents = vec![agent(1, policy, 0, car.clone())];
+        let mut s = sim(
+            scenario(map.clone(), ego, agents, 15.0),
+            TrafficMode::AsRecorded,
+        );
+        run(&mut s, 149, EgoCommand::default());
+        s.into_history()
+    };
+    // At step 10 the ego's centre is at 61.461, the car's at 68: the gap is
+    // 68 − 61.461 − 2.588 − 2.25 = 1.70 m, and an IDM follower at 10 m/s
+    // behind a 10 m/s leader at 1.70 m would brake at the 8 m/s² limit,
+    // past the 3 m/s² MOBIL safety bound.
+    let gap10 = 68.0 - 61.461 - 5.176 / 2.0 - 2.25;
+    assert!(idm(10.0, 15.0, Some((gap10, 10.0))) < -3.0);
+    // Replayed, the car completes its change in front of the ego.
+    let replayed = make(AgentPolicy::LogReplay);
+    assert_eq!(find(&replayed, 60, 1).unwrap().pose, car[60].pose);
+    // Reactive, it abandons the change at step 10 and drives on in lane 1
+    // under IDM (free road, towards the 15 m/s limit).
+    let h = make(AgentPolicy::LogThenIdm);
+    for (k, want) in car.iter().enumerate().take(11) {
+        assert_eq!(find(&h, k, 1).unwrap().pose, want.pose, "step {k}");
+    }
+    let at11 = find(&h, 11, 1).unwrap();
+    let v11 = 10.0 + DT * (1.0 - (10.0f64 / 15.0).powi(4));
+    assert!((at11.v - v11).abs() < 1e-9, "{}", at11.v);
+    assert!((at11.pose.x - (68.0 + 0.5 * (10.0 + v11) * DT)).abs() < 1e-9);
+    assert!((at11.pose.y - 3.5).abs() < 1e-9 && at11.pose.heading.abs() < 1e-12);
+    for o in &h.observations {
+        let c = o.agents.iter().find(|a| a.id == 1).unwrap();
+        assert!(
+            (c.pose.y - 3.5).abs() < 1e-9,
+            "step {}: y {}",
+            o.step,
+            c.pose.y
+        );
+        assert!(!c.bounding_box().intersects(&ego_box(&o.ego)));
+    }
+}

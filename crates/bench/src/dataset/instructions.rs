@@ -19,70 +19,9 @@ pub const POI_NAMES: [&str; 8] = [
     "parking lot",
 ];
 
-/// A primitive intent of an instruction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Intent {
-    /// Move one lane to the left.
-    ChangeLeft,
-    /// Move one lane to the right (also "let the car behind pass").
-    ChangeRight,
-    /// Move to the rightmost lane, then decelerate to a stop.
-    PullOver,
-    /// Speed up (to `target_speed_mps` when set).
-    Accelerate,
-    /// Slow down (to `target_speed_mps` when set).
-    Decelerate,
-    /// Stop in the current lane.
-    Stop,
-    /// Pass the leader: left, accelerate, right.
-    Overtake,
-    /// Stay in the current lane.
-    KeepLane,
-}
-
-impl Intent {
-    /// Every intent, in the README's order.
-    pub const ALL: [Intent; 8] = [
-        Intent::ChangeLeft,
-        Intent::ChangeRight,
-        Intent::PullOver,
-        Intent::Accelerate,
-        Intent::Decelerate,
-        Intent::Stop,
-        Intent::Overtake,
-        Intent::KeepLane,
-    ];
-
-    /// The snake_case name used in the files.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Intent::ChangeLeft => "change_left",
-            Intent::ChangeRight => "change_right",
-            Intent::PullOver => "pull_over",
-            Intent::Accelerate => "accelerate",
-            Intent::Decelerate => "decelerate",
-            Intent::Stop => "stop",
-            Intent::Overtake => "overtake",
-            Intent::KeepLane => "keep_lane",
-        }
-    }
-
-    /// Whether the intent is a lateral manoeuvre (`change_left`,
-    /// `change_right`, `pull_over`, `overtake`).
-    pub fn is_lateral(self) -> bool {
-        matches!(
-            self,
-            Intent::ChangeLeft | Intent::ChangeRight | Intent::PullOver | Intent::Overtake
-        )
-    }
-}
-
-impl std::fmt::Display for Intent {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
+/// A primitive intent of an instruction: the LLM client's vocabulary, so
+/// labels, oracle and interpreters share one definition.
+pub use point_llm_client::oracle::Intent;
 
 /// A scene situation an instruction presupposes (README, "`needs`
 /// vocabulary").

@@ -79,43 +79,9 @@ pub const BEHAVIOUR_SECONDS: [(Behaviour, f64); 5] = [
 /// Time added to a label's planned time for reaction (s).
 pub const REACTION_SECONDS: f64 = 1.0;
 
-/// A planner behaviour: the alphabet of labels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Behaviour {
-    /// Follow the current lane.
-    KeepLane,
-    /// Change one lane to the left.
-    ChangeLeft,
-    /// Change one lane to the right.
-    ChangeRight,
-    /// Speed up.
-    Accelerate,
-    /// Slow down (to a stop, when it ends a `stop` or `pull_over`).
-    Decelerate,
-}
-
-impl Behaviour {
-    /// Every behaviour.
-    pub const ALL: [Behaviour; 5] = [
-        Behaviour::KeepLane,
-        Behaviour::ChangeLeft,
-        Behaviour::ChangeRight,
-        Behaviour::Accelerate,
-        Behaviour::Decelerate,
-    ];
-
-    /// The snake_case name used in the files.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Behaviour::KeepLane => "keep_lane",
-            Behaviour::ChangeLeft => "change_left",
-            Behaviour::ChangeRight => "change_right",
-            Behaviour::Accelerate => "accelerate",
-            Behaviour::Decelerate => "decelerate",
-        }
-    }
-}
+/// A planner behaviour: the alphabet of labels (the schedule DSL's five
+/// behaviours, one per planner).
+pub use point_schedule_dsl::Behaviour;
 
 /// The label of `intents` for an ego starting in lane `ego_lane` of a
 /// `lane_count`-lane road, by the README's rule; `None` when a step is not
@@ -197,7 +163,7 @@ pub fn estimated_duration(behaviours: &[Behaviour]) -> f64 {
 /// `"compositional"`.
 pub fn intent_class(intents: &[Intent]) -> String {
     match intents {
-        [one] => one.as_str().to_string(),
+        [one] => one.name().to_string(),
         _ => "compositional".to_string(),
     }
 }

@@ -29,6 +29,44 @@
 //! 4. The best proposal's reference trajectory is the plan (ties go to the
 //!    earlier proposal, so the centerline wins a tie), unless it predicts
 //!    an at-fault collision within 2 s: then an in-lane emergency stop.
+//!
+//! # Score modifiers (Diffusion-ES-style reward shaping)
+//!
+//! [`ScoreModifiers`] change the proposals and the scorer from outside (the
+//! bench's `diffusion-es-style` method fills them from an LLM's reward
+//! terms). With every field `None` nothing changes: the same 15 proposals
+//! and the same arithmetic, bit for bit. Each field acts as follows.
+//!
+//! - **Preferred lane** (index counted from the right, as in the scene
+//!   graph). Walking `k = preferred − current` neighbours from the current
+//!   lane (as far as the road goes) gives a target lane; its centerline
+//!   point nearest the ego's box centre, projected onto the path, gives the
+//!   target offset `d*` (about ±k lane widths; 0 once in that lane). When
+//!   `|d*| > 0.5 m`, `d*` is added as one more lateral option (one more
+//!   proposal per speed fraction), blended over
+//!   `L = max(v · lane_change_time, 8 m)` (4 s by default, so the peak
+//!   lateral acceleration of the quintic blend, `5.77 · |d*| · v² / L²`,
+//!   is about 1.3 m/s² for one 3.5 m lane at any speed above 2 m/s). The
+//!   weighted average gets one more term, weight [`PdmConfig::lane_weight`]:
+//!   `lane = max(0, 1 − |d₁ − d*| / w)`, with `d₁` the proposal's final
+//!   reference offset and `w` the current lane's width: a proposal ending
+//!   on the target centerline scores 1, one lane off scores 0.
+//! - **Speed cap** `c` (m/s): every proposal's IDM target becomes
+//!   `min(fraction · limit, c)`; from above the cap the IDM brakes toward
+//!   it. No scorer term is needed, since every proposal respects the cap.
+//! - **Yield to** a track id: one more weighted term, weight
+//!   [`PdmConfig::yield_weight`]: `yield = 1 − b / n`, where `b` counts the
+//!   `n` simulated steps in which the ego box is in that vehicle's
+//!   corridor (lateral overlap in the path frame) and ahead of it by less
+//!   than `min_gap + yield_headway · v_agent` (the agent forecast at
+//!   constant velocity). Staying in its way, or cutting in ahead of it,
+//!   loses.
+//! - **Stop at** a world point, projected onto the path at station `s_p`:
+//!   while `s_p` lies ahead of the ego's front bumper by at least the
+//!   distance needed to stop at 4 m/s² (`v² / 8`), every proposal's IDM
+//!   sees a stationary zero-length leader at `s_p`, so each proposal comes
+//!   to rest `min_gap` (1 m) before it. A point too close to stop
+//!   comfortably, or already passed, is ignored rather than braked for.
 
 use super::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
 use crate::command::PlannerStatus;
@@ -36,7 +74,10 @@ use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
 use crate::safety::{ego_at_fault, emergency_trajectory, forecast_box};
 use point_controller::{LqrConfig, LqrTracker};
 use point_sim::idm::IdmParams;
-use point_sim::{AgentKind, DT, EgoState, KinematicBicycle, OrientedBox, Trajectory};
+use point_sim::{
+    AgentKind, DT, EgoState, KinematicBicycle, LaneGraph, LaneId, OrientedBox, Pose, Trajectory,
+    Vec2,
+};
 use serde::{Deserialize, Serialize};
 
 /// Configuration of [`PdmClosed`].
@@ -69,6 +110,56 @@ pub struct PdmConfig {
     pub emergency_time: f64,
     /// Deceleration of the emergency stop (m/s²). Default 8.0.
     pub emergency_decel: f64,
+    /// Weight of the preferred-lane term when [`ScoreModifiers`] set a
+    /// preferred lane. Default 5.
+    #[serde(default = "default_modifier_weight")]
+    pub lane_weight: f64,
+    /// Weight of the yield term when [`ScoreModifiers`] name a vehicle to
+    /// yield to. Default 5.
+    #[serde(default = "default_modifier_weight")]
+    pub yield_weight: f64,
+    /// Travel time over which a preferred-lane proposal reaches the target
+    /// lane (s); at least 8 m. Default 4.0.
+    #[serde(default = "default_lane_change_time")]
+    pub lane_change_time: f64,
+    /// Time headway the ego must leave ahead of a vehicle it yields to (s).
+    /// Default 2.0.
+    #[serde(default = "default_yield_headway")]
+    pub yield_headway: f64,
+}
+
+fn default_modifier_weight() -> f64 {
+    5.0
+}
+
+fn default_lane_change_time() -> f64 {
+    4.0
+}
+
+fn default_yield_headway() -> f64 {
+    2.0
+}
+
+/// Modifications of the proposals and the scorer (the maths is in the
+/// module docs). The default modifies nothing.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ScoreModifiers {
+    /// Lane to end in, counted from the right (0 = rightmost), as in the
+    /// scene graph.
+    pub preferred_lane: Option<usize>,
+    /// Highest IDM target speed of any proposal (m/s).
+    pub speed_cap: Option<f64>,
+    /// Track id of a vehicle to let go first.
+    pub yield_to: Option<u32>,
+    /// World point to stop at (projected onto the path).
+    pub stop_at: Option<Vec2>,
+}
+
+impl ScoreModifiers {
+    /// Whether nothing is modified.
+    pub fn is_empty(&self) -> bool {
+        self == &ScoreModifiers::default()
+    }
 }
 
 impl PdmConfig {
@@ -97,6 +188,10 @@ impl Default for PdmConfig {
             ttc_probes: vec![0.3, 0.6, 0.9],
             emergency_time: 2.0,
             emergency_decel: 8.0,
+            lane_weight: default_modifier_weight(),
+            yield_weight: default_modifier_weight(),
+            lane_change_time: default_lane_change_time(),
+            yield_headway: default_yield_headway(),
         }
     }
 }
@@ -132,6 +227,10 @@ pub struct ProposalScore {
     pub ttc: f64,
     /// Comfort score: 1 or 0.
     pub comfort: f64,
+    /// Preferred-lane term in [0, 1] (1 when no lane is preferred).
+    pub lane: f64,
+    /// Yield term in [0, 1] (1 when yielding to no one).
+    pub yielding: f64,
     /// The final score.
     pub total: f64,
 }
@@ -176,11 +275,25 @@ struct Near {
     half_width: f64,
 }
 
+/// What the [`ScoreModifiers`] amount to on this call's path.
+#[derive(Debug, Clone, Copy, Default)]
+struct Resolved {
+    /// Target offset `d*` of the preferred lane and the current lane width.
+    lane: Option<(f64, f64)>,
+    /// Speed cap (m/s).
+    cap: Option<f64>,
+    /// Station of the stop point on the path, when it is to be stopped at.
+    stop_s: Option<f64>,
+    /// Index into the near agents of the vehicle to yield to.
+    yield_to: Option<usize>,
+}
+
 /// The PDM-Closed planner.
 #[derive(Debug, Clone)]
 pub struct PdmClosed {
     config: PdmConfig,
     tracker: LqrTracker,
+    modifiers: ScoreModifiers,
 }
 
 impl PdmClosed {
@@ -189,7 +302,27 @@ impl PdmClosed {
         Self {
             config,
             tracker: LqrTracker::new(LqrConfig::nuplan()),
+            modifiers: ScoreModifiers::default(),
         }
+    }
+
+    /// A planner with `config` whose proposals and scorer are changed by
+    /// `modifiers`.
+    pub fn with_modifiers(config: PdmConfig, modifiers: ScoreModifiers) -> Self {
+        Self {
+            modifiers,
+            ..Self::new(config)
+        }
+    }
+
+    /// The score modifiers in effect.
+    pub fn modifiers(&self) -> &ScoreModifiers {
+        &self.modifiers
+    }
+
+    /// Replaces the score modifiers (from the next call on).
+    pub fn set_modifiers(&mut self, modifiers: ScoreModifiers) {
+        self.modifiers = modifiers;
     }
 
     /// Its configuration.
@@ -241,17 +374,28 @@ impl PdmClosed {
             })
             .collect();
         let model = KinematicBicycle::new(*veh);
-        let mut proposals =
-            Vec::with_capacity(cfg.lateral_offsets.len() * cfg.speed_fractions.len());
-        for &offset in &cfg.lateral_offsets {
+        let resolved = self.resolve(input, &path, f.s, &near);
+        let mut laterals: Vec<(f64, f64)> = cfg
+            .lateral_offsets
+            .iter()
+            .map(|&d| (d, (ego.v * cfg.lateral_time).max(8.0)))
+            .collect();
+        if let Some((d_star, _)) = resolved.lane
+            && d_star.abs() > 0.5
+        {
+            laterals.push((d_star, (ego.v * cfg.lane_change_time).max(8.0)));
+        }
+        let mut proposals = Vec::with_capacity(laterals.len() * cfg.speed_fractions.len());
+        for &(offset, length) in &laterals {
             let lat = LateralBlend {
                 s0: f.s,
                 d0: f.d,
                 d1: offset,
-                length: (ego.v * cfg.lateral_time).max(8.0),
+                length,
             };
             for &fraction in &cfg.speed_fractions {
-                let profile = self.idm_profile(input, &path, &lat, f.s, fraction, &near, n);
+                let profile =
+                    self.idm_profile(input, &path, &lat, f.s, fraction, &near, n, &resolved);
                 let trajectory = trajectory_along(&path, &profile, &lat);
                 let mut states = Vec::with_capacity(n + 1);
                 states.push(*ego);
@@ -263,7 +407,13 @@ impl PdmClosed {
                     st = model.step(&st, &cmd, DT);
                     states.push(st);
                 }
-                let score = self.score(input, &path, &profile, &states, &near, &probe_steps);
+                let mut score = self.score(input, &path, &profile, &states, &near, &probe_steps);
+                if let Some((d_star, width)) = resolved.lane {
+                    score.lane = (1.0 - (offset - d_star).abs() / width.max(0.1)).max(0.0);
+                }
+                if let Some(i) = resolved.yield_to {
+                    score.yielding = self.yield_score(input, &path, &states, &near[i]);
+                }
                 proposals.push(Proposal {
                     offset,
                     speed_fraction: fraction,
@@ -288,11 +438,19 @@ impl PdmClosed {
             } else {
                 1.0
             };
-            s.total = mult(s)
-                * (cfg.progress_weight * s.progress
-                    + cfg.ttc_weight * s.ttc
-                    + cfg.comfort_weight * s.comfort)
-                / weight_sum;
+            let mut sum = cfg.progress_weight * s.progress
+                + cfg.ttc_weight * s.ttc
+                + cfg.comfort_weight * s.comfort;
+            let mut weights = weight_sum;
+            if resolved.lane.is_some() {
+                sum += cfg.lane_weight * s.lane;
+                weights += cfg.lane_weight;
+            }
+            if resolved.yield_to.is_some() {
+                sum += cfg.yield_weight * s.yielding;
+                weights += cfg.yield_weight;
+            }
+            s.total = mult(s) * sum / weights;
         }
         for (i, p) in proposals.iter().enumerate() {
             if p.score.total > proposals[best].score.total + 1e-9 {
@@ -310,8 +468,77 @@ impl PdmClosed {
         })
     }
 
+    /// What the modifiers mean on `path` for the ego at station `s_ego`.
+    fn resolve(
+        &self,
+        input: &PlanningInput<'_>,
+        path: &LanePath,
+        s_ego: f64,
+        near: &[Near],
+    ) -> Resolved {
+        let m = &self.modifiers;
+        let veh = input.vehicle;
+        let ego = &input.observation.ego;
+        let lane = m.preferred_lane.and_then(|want| {
+            let current = input.scene.current.as_ref()?;
+            let target = walk_lanes(input.map, current.lane, want as i64 - current.index as i64);
+            let center = ego.center(veh);
+            let target_lane = input.map.lane(target);
+            let s_on = target_lane.to_frenet(&center).s;
+            let p = target_lane.centerline.point_at(s_on);
+            let d_star = path.project(&Pose::new(p.x, p.y, center.heading)).d;
+            Some((d_star, input.map.lane(current.lane).width))
+        });
+        let cap = m.speed_cap.filter(|c| c.is_finite()).map(|c| c.max(0.0));
+        let stop_s = m.stop_at.and_then(|p| {
+            let sp = path.project(&Pose::new(p.x, p.y, 0.0)).s;
+            let front = s_ego + veh.rear_axle_to_center + veh.length / 2.0;
+            let v = ego.v.max(0.0);
+            (sp - front >= v * v / 8.0).then_some(sp)
+        });
+        let yield_to = m
+            .yield_to
+            .and_then(|id| near.iter().position(|a| a.id == id));
+        Resolved {
+            lane,
+            cap,
+            stop_s,
+            yield_to,
+        }
+    }
+
+    /// The yield term of one simulated proposal: the share of steps in
+    /// which the ego is not in `agent`'s way (see the module docs).
+    fn yield_score(
+        &self,
+        input: &PlanningInput<'_>,
+        path: &LanePath,
+        states: &[EgoState],
+        agent: &Near,
+    ) -> f64 {
+        let veh = input.vehicle;
+        let steps = states.len().saturating_sub(1);
+        if steps == 0 {
+            return 1.0;
+        }
+        let needed = self.config.idm.min_gap + self.config.yield_headway * agent.vs.max(0.0);
+        let blocking = (1..=steps)
+            .filter(|&k| {
+                let tau = k as f64 * DT;
+                let fe = path.project(&states[k].center(veh));
+                let sa = agent.s0 + agent.vs * tau;
+                let da = agent.d0 + agent.vd * tau;
+                let overlap = (fe.d - da).abs() < veh.width / 2.0 + agent.half_width;
+                let gap = fe.s - veh.length / 2.0 - (sa + agent.half_len);
+                overlap && fe.s > sa && gap < needed
+            })
+            .count();
+        1.0 - blocking as f64 / steps as f64
+    }
+
     /// IDM speed profile of one proposal, with the leader searched per step
-    /// in the proposal's corridor.
+    /// in the proposal's corridor (and the stop point as a stationary
+    /// leader when the modifiers ask for a stop).
     #[allow(clippy::too_many_arguments)]
     fn idm_profile(
         &self,
@@ -322,6 +549,7 @@ impl PdmClosed {
         fraction: f64,
         near: &[Near],
         n: usize,
+        resolved: &Resolved,
     ) -> Vec<ProfilePoint> {
         let veh = input.vehicle;
         let t0 = input.observation.time;
@@ -331,6 +559,9 @@ impl PdmClosed {
         for k in 0..=n {
             let tau = k as f64 * DT;
             let centre = s + veh.rear_axle_to_center;
+            let stop = resolved
+                .stop_s
+                .map(|sp| (sp - centre - veh.length / 2.0, 0.0));
             let leader = near
                 .iter()
                 .filter_map(|a| {
@@ -341,8 +572,12 @@ impl PdmClosed {
                     ((da - d).abs() < a.half_width + half_w && sa > centre)
                         .then(|| (sa - a.half_len - centre - veh.length / 2.0, a.vs))
                 })
+                .chain(stop)
                 .min_by(|x, y| x.0.total_cmp(&y.0));
-            let target = fraction * path.speed_limit_at(s);
+            let mut target = fraction * path.speed_limit_at(s);
+            if let Some(cap) = resolved.cap {
+                target = target.min(cap);
+            }
             let a = self.config.idm.accel(v, target, leader);
             out.push(ProfilePoint {
                 t: t0 + tau,
@@ -449,9 +684,26 @@ impl PdmClosed {
             progress: 0.0,
             ttc,
             comfort: comfort_score(states, veh.wheelbase),
+            lane: 1.0,
+            yielding: 1.0,
             total: 0.0,
         }
     }
+}
+
+/// The lane `k` neighbours to the left (`k > 0`) or right (`k < 0`) of
+/// `from`, or the last one that exists on the way.
+fn walk_lanes(map: &LaneGraph, from: LaneId, k: i64) -> LaneId {
+    let mut cur = from;
+    for _ in 0..k.unsigned_abs() {
+        let lane = map.lane(cur);
+        let next = if k > 0 { lane.left } else { lane.right };
+        match next {
+            Some(n) => cur = n,
+            None => break,
+        }
+    }
+    cur
 }
 
 impl Default for PdmClosed {
@@ -530,5 +782,231 @@ impl EgoPlanner for PdmClosed {
                 ..PlanInfo::default()
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::closed_loop;
+    use point_sim::lane_graph::straight_road;
+    use point_sim::scenario::FORMAT_VERSION;
+    use point_sim::{
+        EgoSpec, History, Observation, Scenario, SceneGraph, Simulation, TrackedAgent, TrafficMode,
+        VehicleParams,
+    };
+    use std::collections::BTreeMap;
+    use std::sync::Arc;
+
+    const VEH: VehicleParams = VehicleParams::PACIFICA;
+    const LANE_W: f64 = 3.5;
+    const LIMIT: f64 = 20.0;
+
+    /// Evaluates once with the ego's rear axle at (100, `y`) moving at `v`.
+    fn evaluate(
+        pdm: &PdmClosed,
+        lanes: usize,
+        y: f64,
+        v: f64,
+        agents: Vec<TrackedAgent>,
+    ) -> PdmEvaluation {
+        let map = LaneGraph::new(straight_road(lanes, LANE_W, 600.0, LIMIT)).unwrap();
+        let obs = Observation {
+            step: 0,
+            time: 0.0,
+            ego: EgoState::at(Pose::new(100.0, y, 0.0), v),
+            agents,
+        };
+        let scene = SceneGraph::build(&map, &VEH, &obs, &[]);
+        let input = PlanningInput {
+            map: &map,
+            vehicle: &VEH,
+            observation: &obs,
+            scene: &scene,
+            route: &[],
+            expert: None,
+        };
+        pdm.evaluate(&input).expect("on the map")
+    }
+
+    /// Drives `pdm` for `duration` s on an empty straight road of `lanes`
+    /// lanes, from lane 0 at `v`.
+    fn drive(mut pdm: PdmClosed, lanes: usize, v: f64, duration: f64) -> History {
+        let scenario = Scenario {
+            version: FORMAT_VERSION,
+            name: "pdm_modifiers".into(),
+            map: straight_road(lanes, LANE_W, 1000.0, LIMIT),
+            ego: EgoSpec {
+                initial: EgoState::at(Pose::new(50.0, 0.0, 0.0), v),
+                vehicle: VEH,
+            },
+            agents: vec![],
+            expert: None,
+            route: vec![],
+            duration,
+            pois: vec![],
+            metadata: BTreeMap::new(),
+        };
+        let map = Arc::new(scenario.build_map().unwrap());
+        let mut sim = Simulation::new(Arc::new(scenario), map, TrafficMode::AsRecorded);
+        let tracker = LqrTracker::new(LqrConfig::nuplan());
+        closed_loop::run(&mut sim, &mut pdm, None, &tracker);
+        sim.into_history()
+    }
+
+    #[test]
+    fn no_modifiers_change_nothing() {
+        let plain = PdmClosed::default();
+        let modified = PdmClosed::with_modifiers(PdmConfig::default(), ScoreModifiers::default());
+        assert!(modified.modifiers().is_empty());
+        let car = TrackedAgent {
+            id: 3,
+            kind: AgentKind::Vehicle,
+            pose: Pose::new(130.0, 0.0, 0.0),
+            v: 6.0,
+            length: 4.8,
+            width: 2.0,
+        };
+        let a = evaluate(&plain, 2, 0.0, 12.0, vec![car]);
+        let b = evaluate(&modified, 2, 0.0, 12.0, vec![car]);
+        assert_eq!(a.proposals.len(), 15);
+        assert_eq!(a, b);
+        assert!(
+            a.proposals
+                .iter()
+                .all(|p| p.score.lane == 1.0 && p.score.yielding == 1.0)
+        );
+    }
+
+    #[test]
+    fn a_preferred_left_lane_is_reached_and_held() {
+        let pdm = PdmClosed::with_modifiers(
+            PdmConfig::default(),
+            ScoreModifiers {
+                preferred_lane: Some(1),
+                ..ScoreModifiers::default()
+            },
+        );
+        // In lane 0 (y = 0) of two: the left centerline is 3.5 m to the left.
+        let eval = evaluate(&pdm, 2, 0.0, 12.0, vec![]);
+        assert_eq!(eval.proposals.len(), 20);
+        let best = &eval.proposals[eval.best];
+        assert!((best.offset - LANE_W).abs() < 1e-6, "{}", best.offset);
+        assert_eq!(best.speed_fraction, 1.0);
+        assert!((best.score.lane - 1.0).abs() < 1e-6);
+        // The centerline proposals are one lane off the target: lane term 0,
+        // so their total is at most (5 + 5 + 2) / 17.
+        let centre = eval
+            .proposals
+            .iter()
+            .find(|p| p.offset == 0.0 && p.speed_fraction == 1.0)
+            .unwrap();
+        assert!(centre.score.lane.abs() < 1e-6);
+        assert!(centre.score.total <= 12.0 / 17.0 + 1e-9);
+        // Closed loop: the ego ends on the left centerline and stays there.
+        let h = drive(pdm, 2, 12.0, 15.0);
+        let last = h.observations.last().unwrap();
+        let y = last.ego.center(&VEH).y;
+        assert!((y - LANE_W).abs() < 0.5, "final centre y {y}");
+        assert!(last.ego.pose.heading.abs() < 0.05);
+        // The change is comfortable: never more than 0.3 m beyond it.
+        let max_y = h
+            .observations
+            .iter()
+            .map(|o| o.ego.center(&VEH).y)
+            .fold(f64::MIN, f64::max);
+        assert!(max_y < LANE_W + 0.3, "overshoot to {max_y}");
+    }
+
+    #[test]
+    fn a_speed_cap_holds_after_settling() {
+        let capped = PdmClosed::with_modifiers(
+            PdmConfig::default(),
+            ScoreModifiers {
+                speed_cap: Some(10.0),
+                ..ScoreModifiers::default()
+            },
+        );
+        let h = drive(capped, 2, 14.0, 15.0);
+        // Settled after 6 s (IDM with exponent 10 brakes from 14 to 10 m/s
+        // within about 3 s).
+        let late: Vec<f64> = h
+            .observations
+            .iter()
+            .filter(|o| o.time >= 6.0)
+            .map(|o| o.ego.v)
+            .collect();
+        let v_max = late.iter().copied().fold(f64::MIN, f64::max);
+        assert!(v_max <= 10.0 + 0.3, "max speed after settling {v_max}");
+        // ... and does not crawl either: the cap is the IDM target.
+        let v_end = *late.last().unwrap();
+        assert!(v_end > 9.0, "final speed {v_end}");
+        // Without the cap it drives on to the limit.
+        let free = drive(PdmClosed::default(), 2, 14.0, 15.0);
+        assert!(free.observations.last().unwrap().ego.v > 18.0);
+    }
+
+    #[test]
+    fn a_stop_point_ahead_is_stopped_at() {
+        let stop = Vec2::new(150.0, 0.0);
+        let pdm = PdmClosed::with_modifiers(
+            PdmConfig::default(),
+            ScoreModifiers {
+                stop_at: Some(stop),
+                ..ScoreModifiers::default()
+            },
+        );
+        // From x = 50 at 10 m/s: the front bumper is 50 + 1.461 + 2.588 =
+        // 54.05 m, 96 m before the point (more than 10² / 8 = 12.5 m).
+        let h = drive(pdm, 1, 10.0, 25.0);
+        let last = h.observations.last().unwrap();
+        assert!(last.ego.v < 0.3, "final speed {}", last.ego.v);
+        let front = last.ego.pose.x + VEH.rear_axle_to_center + VEH.length / 2.0;
+        // IDM rests min_gap = 1 m before the stationary leader.
+        assert!(
+            front < stop.x && front > stop.x - 3.0,
+            "front bumper at {front}"
+        );
+    }
+
+    #[test]
+    fn yielding_prefers_getting_out_of_the_way() {
+        // A faster car 8 m behind the ego in its lane: staying in lane
+        // blocks it; the preferred-lane proposal leaves its corridor.
+        let follower = TrackedAgent {
+            id: 9,
+            kind: AgentKind::Vehicle,
+            pose: Pose::new(100.0 - 8.0 - 2.4 - 1.1, 0.0, 0.0),
+            v: 16.0,
+            length: 4.8,
+            width: 2.0,
+        };
+        let pdm = PdmClosed::with_modifiers(
+            PdmConfig::default(),
+            ScoreModifiers {
+                preferred_lane: Some(1),
+                yield_to: Some(9),
+                ..ScoreModifiers::default()
+            },
+        );
+        let eval = evaluate(&pdm, 2, 0.0, 12.0, vec![follower]);
+        let centre = eval
+            .proposals
+            .iter()
+            .find(|p| p.offset == 0.0 && p.speed_fraction == 1.0)
+            .unwrap();
+        let change = eval
+            .proposals
+            .iter()
+            .find(|p| (p.offset - LANE_W).abs() < 1e-6 && p.speed_fraction == 1.0)
+            .unwrap();
+        // Needed gap 1 + 2 · 16 = 33 m: in lane the ego blocks every step.
+        assert_eq!(centre.score.yielding, 0.0);
+        assert!(
+            change.score.yielding > 0.3,
+            "lane change yield {}",
+            change.score.yielding
+        );
+        assert!((eval.proposals[eval.best].offset - LANE_W).abs() < 1e-6);
     }
 }
