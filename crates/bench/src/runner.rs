@@ -477,11 +477,7 @@ fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
         // Sampled latencies are known now; `measured` is set by the driver.
         latency_s: job.latency.presampled(seed, &pair.id).unwrap_or(0.0),
         latency_model: job.latency.to_string(),
-        intents: pair
-            .intents
-            .iter()
-            .map(|i| i.name().to_string())
-            .collect(),
+        intents: pair.intents.iter().map(|i| i.name().to_string()).collect(),
         density: pair.tags.density.clone(),
         label: pair
             .behaviours

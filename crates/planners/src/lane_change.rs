@@ -9,7 +9,9 @@
 //! * **Waiting** (status Blocked): keep the current lane; each tick screen
 //!   the target lane's front and rear vehicles and solve the longitudinal QP
 //!   with their gap rows (see [`crate::gap_acceptance`]). When accepted, that
-//!   very speed plan starts the change.
+//!   very speed plan starts the change. While rejected, the speed aims at
+//!   the quickest workable gap in the target lane ([`crate::gap_seeking`]),
+//!   after [`SEEK_AFTER`] s of waiting, so that a gap comes alongside.
 //! * **Changing** (Running): the reference path is the *target* lane, the
 //!   lateral target its centerline, the corridor the union of both lanes.
 //!   Until the ego's box centre crosses into the target lane the gap rows
@@ -25,6 +27,7 @@
 
 use crate::command::PlannerStatus;
 use crate::gap_acceptance::Strictness;
+use crate::gap_seeking::{LaneCar, Seek, SeekConfig, SeekInput};
 use crate::lane_keep::{self, forecast, speed_or, view_of};
 use crate::mpc::{LateralRequest, Motion};
 use crate::reference::ReferencePath;
@@ -58,7 +61,13 @@ pub struct LaneChange {
     /// Set on the tick an abort is decided, so that tick plans (and
     /// reports) the abort even when the ego is still near its lane.
     abort_started: bool,
+    /// When the current spell of waiting for a gap began (s).
+    waiting_since: Option<f64>,
 }
+
+/// How long a change waits at the normal speed before lining up with a
+/// gap (s): a gap about to pass the check is not given up for another.
+pub const SEEK_AFTER: f64 = 2.0;
 
 impl LaneChange {
     /// A change towards `side` (Left or Right; Current means "no change").
@@ -70,6 +79,7 @@ impl LaneChange {
             target: None,
             reason: None,
             abort_started: false,
+            waiting_since: None,
         }
     }
 
@@ -123,7 +133,7 @@ impl LaneChange {
                     };
                     self.target = Some(view.lane);
                     if let Err(why) = core.cfg.gap.screen(view, Strictness::Accept) {
-                        return self.keep(core, input, lane, None, target_v, why, info);
+                        return self.wait(core, input, lane, target_v, why, info);
                     }
                     let motion =
                         self.change_motion(core, input, view.lane, lane, target_v, &mut info);
@@ -135,9 +145,10 @@ impl LaneChange {
                     match verdict {
                         Ok(()) => {
                             self.phase = ChangePhase::Changing;
+                            self.waiting_since = None;
                             return finish(motion, PlannerStatus::Running, info);
                         }
-                        Err(why) => return self.keep(core, input, lane, None, target_v, why, info),
+                        Err(why) => return self.wait(core, input, lane, target_v, why, info),
                     }
                 }
                 ChangePhase::Changing => {
@@ -234,6 +245,105 @@ impl LaneChange {
         let f = path.to_frenet(&centre);
         f.d.abs() < core.cfg.change_done_offset
             && f.heading_error.abs() < core.cfg.change_done_heading
+    }
+
+    /// Waiting for a gap: keeps `lane`, status Blocked, at the speed that
+    /// lines the ego up with the quickest workable gap in the target lane
+    /// (see [`crate::gap_seeking`]), or at `target_v` when there is none.
+    fn wait(
+        &mut self,
+        core: &mut Core,
+        input: &PlanningInput<'_>,
+        lane: LaneId,
+        target_v: f64,
+        why: String,
+        info: PlanInfo,
+    ) -> Plan {
+        let now = input.observation.time;
+        let since = *self.waiting_since.get_or_insert(now);
+        let seek = if now - since >= SEEK_AFTER - 1e-9 {
+            self.seek(core, input, lane, target_v)
+        } else {
+            None
+        };
+        match seek {
+            Some(seek) => {
+                let why = format!(
+                    "{why}; lining up with the gap {} ({:+.1} m at {:.1} m/s)",
+                    if seek.ds >= 0.0 { "ahead" } else { "behind" },
+                    seek.ds,
+                    seek.gap_speed
+                );
+                self.keep(core, input, lane, None, seek.speed, why, info)
+            }
+            None => self.keep(core, input, lane, None, target_v, why, info),
+        }
+    }
+
+    /// The gap-seeking speed: the target lane's vehicles projected on the
+    /// ego's lane as the scene graph does (same-direction agents whose
+    /// offset lies in the neighbour's band, within its range).
+    fn seek(
+        &self,
+        core: &Core,
+        input: &PlanningInput<'_>,
+        lane: LaneId,
+        target_v: f64,
+    ) -> Option<Seek> {
+        let own = input.map.lane(lane);
+        let neighbour = match self.side {
+            LaneSlot::Left => own.left,
+            LaneSlot::Right => own.right,
+            LaneSlot::Current => None,
+        }?;
+        let other = input.map.lane(neighbour);
+        let half_w = own.width / 2.0;
+        let (lo, hi) = match self.side {
+            LaneSlot::Left => (half_w, half_w + other.width),
+            _ => (-(half_w + other.width), -half_w),
+        };
+        let centre = input.observation.ego.center(input.vehicle);
+        let ego_s = own.to_frenet(&centre).s;
+        let cars: Vec<LaneCar> = input
+            .observation
+            .agents
+            .iter()
+            .filter_map(|a| {
+                let f = own.to_frenet(&a.pose);
+                let along = f.heading_error.abs() <= std::f64::consts::FRAC_PI_2
+                    && (f.s - ego_s).abs() <= point_sim::scene_graph::RANGE
+                    && f.d > lo
+                    && f.d <= hi;
+                along.then(|| LaneCar {
+                    s: f.s,
+                    half_length: a.length / 2.0,
+                    speed: a.v * f.heading_error.cos(),
+                })
+            })
+            .collect();
+        let lon = core.mpc.longitudinal_config();
+        let lead = input
+            .scene
+            .current
+            .as_ref()
+            .and_then(|v| v.lead.as_ref())
+            .map(|l| (l.gap, l.speed));
+        let seek_input = SeekInput {
+            ego_s,
+            ego_speed: input.scene.ego.speed,
+            ego_half_length: input.vehicle.length / 2.0,
+            cap: target_v.min(own.speed_limit).min(other.speed_limit),
+            min_gap: core.cfg.gap.min_front_gap.max(core.cfg.gap.min_rear_gap),
+            row_gap: lon.min_gap,
+            change_headway: lon.change_headway,
+            lead,
+            headway: lon.headway,
+        };
+        SeekConfig {
+            accel: core.cfg.keep_rate,
+            ..SeekConfig::default()
+        }
+        .seek(&seek_input, &cars)
     }
 
     /// Keeps `lane` (corridor joined with `extra` if given), status Blocked.

@@ -8,6 +8,7 @@ pub mod config;
 pub mod fallback;
 pub mod frenet_trajectory;
 pub mod gap_acceptance;
+pub mod gap_seeking;
 pub mod input;
 pub mod lane_change;
 pub mod lane_keep;

@@ -234,3 +234,187 @@ fn no_lane_on_that_side_keeps_lane_blocked() {
         && t.plan.info.note.as_deref() == Some("no left lane")));
     assert!(centre_offset(&map, LaneId(2), sim.ego()).abs() < 0.05);
 }
+
+/// Six 4.8 m cars in lane 2, box centres 10 m apart (5.2 m bumper gaps:
+/// no gap a change could take), the middle of the platoon at `mid` from
+/// the ego's box centre, all at `v`.
+fn platoon(map: &LaneGraph, mid: f64, v: f64) -> Vec<point_sim::AgentSpec> {
+    let centre_s = EGO_X + EGO.rear_axle_to_center;
+    (0..6)
+        .map(|i| {
+            let s0 = centre_s + mid - 25.0 + 10.0 * i as f64;
+            cruising_car(20 + i, &map.clone(), LaneId(2), s0, v, 400)
+        })
+        .collect()
+}
+
+/// Smallest box distance to any agent from tick `from` on (m).
+fn clearance_from(log: &[mpc_common::Tick], from: usize) -> f64 {
+    log[from..]
+        .iter()
+        .flat_map(|t| {
+            let ego = t.obs.ego.bounding_box(&EGO);
+            t.obs
+                .agents
+                .iter()
+                .map(move |a| ego.distance(&a.bounding_box()))
+                .collect::<Vec<_>>()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// First tick that is not Blocked, and the ego's speed range while Blocked.
+fn blocked_phase(log: &[mpc_common::Tick]) -> (usize, f64, f64) {
+    let first = log
+        .iter()
+        .position(|t| t.status() != PlannerStatus::Blocked)
+        .expect("the change starts");
+    let speeds = log[..first].iter().map(|t| t.obs.ego.v);
+    let lo = speeds.clone().fold(f64::INFINITY, f64::min);
+    let hi = speeds.fold(0.0, f64::max);
+    (first, lo, hi)
+}
+
+#[test]
+fn blocked_change_drops_back_to_the_gap_behind_a_platoon() {
+    let (spec, map) = road();
+    // The platoon alongside at the ego's (and the command's) 15 m/s: at a
+    // constant speed no gap would ever come. The open gap behind it is
+    // the only one: the last car's rear bumper is 25 + 2.4 m behind the
+    // ego's centre, the rear-row clearance 2 + 0.6·15 + 1 = 12 m, so the
+    // ego's centre aims 25 + 2.4 + 12 + 2.588 = 42 m back, dropping back
+    // at up to 5 m/s (10 m/s absolute).
+    let cars = platoon(&map, 0.0, V);
+    let cmd = PlannerCommand::ChangeLeft {
+        target_speed: Some(V),
+    };
+    let (log, sim) = drive(scenario(spec, ego_in(1), cars, 40.0), 380, |_, _, _| cmd);
+    let (first, lo, hi) = blocked_phase(&log);
+    let (done, peak) = summary(&log, &sim);
+    let clearance = min_clearance(&sim);
+    let change_clearance = clearance_from(&log, first);
+    eprintln!(
+        "blocked {:.1} s, speed {lo:.2}..{hi:.2} m/s, clearance {clearance:.2} m, from the change on {change_clearance:.2} m, done at {done:?}, peak {peak:.2}",
+        first as f64 * 0.1
+    );
+    // It slowed down towards 10 m/s, but not below it (5 m/s under the
+    // platoon) nor above the command's 15 m/s.
+    assert!(lo < 11.0, "did not drop back (min speed {lo})");
+    assert!(lo > 9.5, "slowed down too far ({lo} m/s)");
+    assert!(hi < V + 0.1, "sped up to {hi} m/s");
+    // The notes say so.
+    // After SEEK_AFTER = 2 s of waiting at the normal speed.
+    assert!(log[20..first].iter().all(|t| {
+        t.plan
+            .info
+            .note
+            .as_deref()
+            .is_some_and(|n| n.contains("lining up with the gap behind"))
+    }));
+    // 2 s of waiting, then 42 m at ≤ 5 m/s with 5 s of ramping: the
+    // change starts after 10.4..22 s and completes within 7 s more.
+    let start = first as f64 * 0.1;
+    assert!(
+        (10.4..=22.0).contains(&start),
+        "change started at {start} s"
+    );
+    let done = done.expect("the change completes");
+    assert!(done - start <= 7.0, "done {done} s, started {start} s");
+    assert_eq!(sim_lane(&map, sim.ego()), LaneId(2));
+    // Behind the whole platoon, and never near it.
+    let ego_s = map.lane(LaneId(2)).to_frenet(&sim.ego().center(&EGO)).s;
+    let last_s = map
+        .lane(LaneId(2))
+        .to_frenet(
+            &sim.latest()
+                .agents
+                .iter()
+                .find(|a| a.id == 20)
+                .unwrap()
+                .pose,
+        )
+        .s;
+    assert!(ego_s < last_s - 2.4 - 2.588 - 3.0, "not behind the platoon");
+    assert!(peak <= 2.5);
+    // Side by side in the next lane while waiting: 3.5 - (2.0 + 1.9) / 2
+    // ≈ 1.5 m; from the change on the platoon is ahead or behind.
+    assert!(clearance > 1.2, "came within {clearance} m of the platoon");
+    assert!(
+        change_clearance > 5.0,
+        "came within {change_clearance} m of the platoon during the change"
+    );
+}
+
+#[test]
+fn blocked_change_catches_up_with_the_gap_ahead_within_the_limit() {
+    let (spec, map) = road();
+    // A 12 m/s platoon alongside, its middle 15 m behind the ego's
+    // centre (cars from 40 m behind to 10 m ahead): the open gap ahead of
+    // its first car (aim 10 + 2.4 + 2 + 0.6·12 + 1 + 2.588 = 25.2 m ahead)
+    // is lined up far sooner (≈ 6.8 s at up to 8 m/s faster) than the one
+    // behind (55.2 m back, ≈ 13 s at 5 m/s slower): the ego speeds up, to
+    // the 20 m/s limit at most.
+    let cars = platoon(&map, -15.0, 12.0);
+    let mut ego = ego_in(1);
+    ego.v = 12.0;
+    let cmd = PlannerCommand::ChangeLeft { target_speed: None };
+    let (log, sim) = drive(scenario(spec, ego, cars, 40.0), 300, |_, _, _| cmd);
+    let (first, lo, hi) = blocked_phase(&log);
+    let (done, peak) = summary(&log, &sim);
+    let clearance = min_clearance(&sim);
+    let change_clearance = clearance_from(&log, first);
+    let vmax = sim
+        .history()
+        .observations
+        .iter()
+        .map(|o| o.ego.v)
+        .fold(0.0, f64::max);
+    eprintln!(
+        "blocked {:.1} s, speed {lo:.2}..{hi:.2} m/s, max {vmax:.2}, clearance {clearance:.2} m, from the change on {change_clearance:.2} m, done at {done:?}, peak {peak:.2}",
+        first as f64 * 0.1
+    );
+    // After SEEK_AFTER = 2 s of waiting at the normal speed.
+    assert!(log[20..first].iter().all(|t| {
+        t.plan
+            .info
+            .note
+            .as_deref()
+            .is_some_and(|n| n.contains("lining up with the gap ahead"))
+    }));
+    assert!(lo > 11.9, "slowed down to {lo} m/s");
+    assert!(vmax <= 20.0 + 0.05, "over the limit: {vmax} m/s");
+    let start = first as f64 * 0.1;
+    // 25.2 m (less the 1 m margin) at most 8 m/s faster, ramping at
+    // 1 m/s²: 0.04·n(n+1)/2 ≥ 24.2 m takes n = 34 steps of 0.2 s; the
+    // change may start a little earlier, once the rear rows allow it
+    // (the first 2 s at the normal speed ramp up alike).
+    assert!((4.0..=10.0).contains(&start), "change started at {start} s");
+    let done = done.expect("the change completes");
+    assert!(done - start <= 7.0);
+    assert_eq!(sim_lane(&map, sim.ego()), LaneId(2));
+    // Ahead of the whole platoon.
+    let ego_s = map.lane(LaneId(2)).to_frenet(&sim.ego().center(&EGO)).s;
+    let first_s = map
+        .lane(LaneId(2))
+        .to_frenet(
+            &sim.latest()
+                .agents
+                .iter()
+                .find(|a| a.id == 25)
+                .unwrap()
+                .pose,
+        )
+        .s;
+    assert!(
+        ego_s > first_s + 2.4 + 2.588 + 3.0,
+        "not ahead of the platoon"
+    );
+    assert!(peak <= 2.5);
+    // Side by side in the next lane while waiting: 3.5 - (2.0 + 1.9) / 2
+    // ≈ 1.5 m; from the change on the platoon is ahead or behind.
+    assert!(clearance > 1.2, "came within {clearance} m of the platoon");
+    assert!(
+        change_clearance > 5.0,
+        "came within {change_clearance} m of the platoon during the change"
+    );
+}
