@@ -41,6 +41,10 @@ pub struct InterpretArgs {
     /// Also write every full interpretation record (raw replies, stage failures, usage) here.
     #[arg(long)]
     records: Option<PathBuf>,
+    /// Token limit of each LLM reply (default 2048; a reply cut off there is a failure that
+    /// gets the repair round).
+    #[arg(long)]
+    max_tokens: Option<u32>,
     /// Instructions interpreted at once (default: the number of cores).
     #[arg(short = 'j', long)]
     jobs: Option<usize>,
@@ -72,7 +76,8 @@ fn bad_line(path: &Path, line: usize, why: &str) -> miette::Report {
 pub fn interpret(args: InterpretArgs) -> Result<ExitCode> {
     let spec = LlmSpec::parse(&args.llm).map_err(|e| miette!("--llm: {e}"))?;
     let backends = Backends::new(std::slice::from_ref(&spec), args.model.as_deref())
-        .map_err(|e| miette!("{e}"))?;
+        .map_err(|e| miette!("{e}"))?
+        .with_max_tokens(args.max_tokens);
     let interpreter: Box<dyn Interpreter> = match &spec {
         LlmSpec::Oracle => {
             let labels = args.data.join("instructions.jsonl");

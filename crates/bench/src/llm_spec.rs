@@ -29,7 +29,7 @@ use point_llm_client::paradigms::{
 };
 use point_llm_client::pipeline::{
     CallRecord, Finding, InterpretationRecord, Interpreter, LlmInterpreter, OracleInterpreter,
-    RulesInterpreter, Stage,
+    RequestOptions, RulesInterpreter, Stage,
 };
 use point_llm_client::{
     BackendInfo, CacheEntry, LlmBackend, LlmError, LocalBackend, LocalConfig, OpenAiBackend,
@@ -266,6 +266,7 @@ pub struct Backends {
     // Declared before the runtime: backends (and the local server) drop first.
     llms: BTreeMap<LlmSpec, Arc<dyn LlmBackend>>,
     runtime: tokio::runtime::Runtime,
+    max_tokens: Option<u32>,
 }
 
 impl fmt::Debug for Backends {
@@ -470,7 +471,26 @@ impl Backends {
             }
             Ok::<_, BackendError>(llms)
         })?;
-        Ok(Self { llms, runtime })
+        Ok(Self {
+            llms,
+            runtime,
+            max_tokens: None,
+        })
+    }
+
+    /// Caps each LLM reply at `max_tokens` (default: the client's
+    /// [`RequestOptions`] default for schedules, its paradigm default for
+    /// the other paradigms).
+    pub fn with_max_tokens(mut self, max_tokens: Option<u32>) -> Self {
+        self.max_tokens = max_tokens;
+        self
+    }
+
+    fn options(&self, default: RequestOptions) -> RequestOptions {
+        RequestOptions {
+            max_tokens: self.max_tokens.unwrap_or(default.max_tokens),
+            ..default
+        }
     }
 
     /// Runs a future (a backend call) to completion, blocking the calling
@@ -511,7 +531,10 @@ impl Backends {
     /// spec that was not set up falls back with a diagnostic saying so.
     pub fn llm_interpreter(&self, spec: &LlmSpec) -> Box<dyn Interpreter> {
         match self.llms.get(spec) {
-            Some(b) => Box::new(Explained(LlmInterpreter::new(b.clone()))),
+            Some(b) => Box::new(Explained(
+                LlmInterpreter::new(b.clone())
+                    .with_options(self.options(RequestOptions::default())),
+            )),
             None => Box::new(NotSetUp(spec.to_string())),
         }
     }
@@ -525,7 +548,11 @@ impl Backends {
             LlmSpec::Oracle => Box::new(OracleParadigms::new(label_of(pair))),
             LlmSpec::Rules => Box::new(RulesParadigms),
             _ => match self.llms.get(spec) {
-                Some(b) => Box::new(Explained(LlmParadigms::new(b.clone()))),
+                Some(b) => {
+                    let paradigms = LlmParadigms::new(b.clone());
+                    let options = self.options(paradigms.options());
+                    Box::new(Explained(paradigms.with_options(options)))
+                }
                 None => Box::new(NotSetUp(spec.to_string())),
             },
         }

@@ -19,6 +19,7 @@ const COMPLETION_TOKENS: u64 = 50;
 struct Seen {
     hits: AtomicUsize,
     auth: Mutex<Option<String>>,
+    max_tokens: Mutex<Vec<u64>>,
 }
 
 /// An OpenAI-style chat server on loopback that answers every request with
@@ -53,6 +54,9 @@ impl Mock {
                                 .and_then(|v| v.to_str().ok())
                                 .map(str::to_string);
                             let body: Value = serde_json::from_str(&body).unwrap();
+                            if let Some(n) = body["max_tokens"].as_u64() {
+                                seen.max_tokens.lock().unwrap().push(n);
+                            }
                             tokio::time::sleep(Duration::from_millis(20)).await;
                             axum::Json(json!({
                                 "id": "chatcmpl-1",
@@ -606,4 +610,34 @@ fn sampled_and_measured_latencies_are_applied_and_reported() {
     keys.sort_unstable();
     assert_eq!(keys, ["0", "lognormal:0:0.5", "measured"]);
     assert!(stdout.contains("Table 1"), "{stdout}");
+}
+
+#[test]
+fn max_tokens_reaches_the_server() {
+    let dir = tempfile::tempdir().unwrap();
+    let mock = Mock::start(change_left_schedule());
+    let input = write_input(
+        dir.path(),
+        &[("a", "Could we get away from this truck?", 3, 0)],
+    );
+    let pred = dir.path().join("pred.jsonl");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "interpret",
+            "--llm",
+            &mock.url,
+            "--model",
+            "m",
+            "--input",
+            s(&input),
+            "--out",
+            s(&pred),
+        ];
+        args.extend_from_slice(extra);
+        ok(&bench(&args, &[]));
+    };
+    run(&[]);
+    run(&["--max-tokens", "300"]);
+    // The schedule default, then the cap given on the command line.
+    assert_eq!(*mock.seen.max_tokens.lock().unwrap(), [2048, 300]);
 }

@@ -488,6 +488,11 @@ impl LlmParadigms {
         self
     }
 
+    /// The request options in use.
+    pub fn options(&self) -> RequestOptions {
+        self.options
+    }
+
     fn record<T>(
         &self,
         validated: Validated<T>,
