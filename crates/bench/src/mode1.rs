@@ -38,7 +38,7 @@ use point_planners::{
     EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput,
 };
 use point_schedule_dsl::{Behaviour, Context};
-use point_sim::{SceneGraph, Vec2};
+use point_sim::Vec2;
 use std::collections::BTreeMap;
 
 /// Acceleration of the speed phase (m/s²), as in compiled schedules.
@@ -222,12 +222,7 @@ impl EgoPlanner for Mode1Policy {
 /// Runs `mode1` for one pair (see the module docs).
 pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
-    let scene0 = SceneGraph::build(
-        d.map,
-        &d.scenario.ego.vehicle,
-        d.sim.latest(),
-        &d.scenario.pois,
-    );
+    let scene0 = d.first_scene();
     let paradigm = d.backends.paradigm(&llm, d.pair);
     let r = d
         .backends

@@ -80,12 +80,7 @@ pub fn implied_behaviours(m: &ScoreModifiers, scene: &SceneGraph) -> Vec<Behavio
 /// Runs `diffusion-es-style` for one pair (see the module docs).
 pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
-    let scene0 = SceneGraph::build(
-        d.map,
-        &d.scenario.ego.vehicle,
-        d.sim.latest(),
-        &d.scenario.pois,
-    );
+    let scene0 = d.first_scene();
     let paradigm = d.backends.paradigm(&llm, d.pair);
     let r = d
         .backends

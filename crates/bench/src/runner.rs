@@ -591,6 +591,19 @@ impl Drive<'_> {
     }
 }
 
+impl Drive<'_> {
+    /// The scene graph of the first tick: what an interpreter or paradigm
+    /// is shown when the instruction arrives.
+    pub fn first_scene(&self) -> point_sim::SceneGraph {
+        point_sim::SceneGraph::build(
+            self.map,
+            &self.scenario.ego.vehicle,
+            self.sim.latest(),
+            &self.scenario.pois,
+        )
+    }
+}
+
 /// Executes one run. Never panics on bad data: errors end up in the record.
 fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     let t0 = Instant::now();

@@ -18,7 +18,6 @@ use point_planners::{
 };
 use point_schedule_dsl::trace::{LeaveReason, TraceEvent};
 use point_schedule_dsl::{Context, ScheduleRunner};
-use point_sim::SceneGraph;
 use std::collections::BTreeMap;
 
 /// The scheduled policy of one run.
@@ -110,12 +109,7 @@ impl EgoPlanner for ScheduledPolicy {
 /// to the interpreter's trace.
 pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
-    let scene0 = SceneGraph::build(
-        d.map,
-        &d.scenario.ego.vehicle,
-        d.sim.latest(),
-        &d.scenario.pois,
-    );
+    let scene0 = d.first_scene();
     let ctx = Context::from_scenario(d.scenario, d.map);
     let (checked, interp): (_, Interpretation) =
         interpretation::interpret(d.pair, &llm, d.backends, &scene0, &ctx, d.method.context());
