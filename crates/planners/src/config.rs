@@ -10,10 +10,15 @@ use serde::{Deserialize, Serialize};
 /// Everything the five planners can be tuned by.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlannerConfig {
-    /// Horizon steps N; the trajectory has N + 1 samples.
+    /// Horizon steps N of the QPs.
     pub steps: usize,
-    /// Step Δt (s).
+    /// QP step Δt (s).
     pub dt: f64,
+    /// Trajectory samples per QP step: the plan is sampled every Δt / M
+    /// from the exact piecewise-constant-jerk solution, so the trajectory
+    /// has N·M + 1 samples. With Δt = 0.2 s and M = 2 the tracker gets the
+    /// simulation's 0.1 s resolution from QPs half the size.
+    pub substeps: usize,
     /// Lateral QP.
     pub lateral: LateralConfig,
     /// Longitudinal QP.
@@ -52,8 +57,9 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
-            steps: 40,
-            dt: 0.1,
+            steps: 20,
+            dt: 0.2,
+            substeps: 2,
             lateral: LateralConfig::default(),
             longitudinal: LongitudinalConfig::default(),
             gap: GapAcceptanceConfig::default(),
@@ -171,6 +177,13 @@ impl PlannerConfig {
                     why: "must be a non-negative finite number",
                 });
             }
+        }
+        if !(1..=20).contains(&self.substeps) {
+            return Err(ConfigError::Invalid {
+                field: "substeps",
+                value: self.substeps as f64,
+                why: "must be within 1..=20",
+            });
         }
         if !(10..=400).contains(&self.steps) {
             return Err(ConfigError::Invalid {

@@ -25,24 +25,36 @@ use point_sim::{Pose, Trajectory, TrajectoryPoint};
 /// Speed floor for dividing by ṡ (m/s).
 pub const CRAWL_SPEED: f64 = 0.5;
 
-/// Maps the plans to a trajectory: sample k at `t0 + k·dt`, arc length
-/// `s0 + speed.s[k]` and offset `lateral.d[k]`.
+/// Maps the plans to a trajectory: `substeps` samples per plan step, at
+/// `t0 + (k + m/M)·dt`, arc length `s0 + s(t)` and offset `d(t)`.
+///
+/// Both plans are triple integrators driven by a jerk held constant over
+/// each step (`j = (aₖ₊₁ − aₖ)/Δt`), so the samples between knots are the
+/// plans' own motion, not an interpolation:
+/// `x(τ) = xₖ + ẋₖ τ + ẍₖ τ²/2 + j τ³/6`.
+#[allow(clippy::too_many_arguments)]
 pub fn to_trajectory(
     path: &ReferencePath,
     t0: f64,
     s0: f64,
     dt: f64,
+    substeps: usize,
     speed: &SpeedPlan,
     lateral: &LateralPlan,
     max_curvature: f64,
 ) -> Trajectory {
     let line = path.line();
     let n = speed.s.len().min(lateral.d.len());
-    let points = (0..n)
-        .map(|k| {
-            let s = s0 + speed.s[k];
-            let (s_dot, s_ddot) = (speed.v[k].max(0.0), speed.a[k]);
-            let (d, d_dot, d_ddot) = (lateral.d[k], lateral.d_dot[k], lateral.d_ddot[k]);
+    let m = substeps.max(1);
+    let along = (&speed.s[..n], &speed.v[..n], &speed.a[..n]);
+    let across = (&lateral.d[..n], &lateral.d_dot[..n], &lateral.d_ddot[..n]);
+    let points = (0..n.saturating_sub(1) * m + 1)
+        .map(|i| {
+            let (k, tau) = ((i / m).min(n - 1), (i % m) as f64 * dt / m as f64);
+            let (s, s_dot, s_ddot) = at(along, k, tau, dt);
+            let s = s0 + s;
+            let s_dot = s_dot.max(0.0);
+            let (d, d_dot, d_ddot) = at(across, k, tau, dt);
             let ref_pose = line.pose_at(s);
             let kappa_r = line.curvature_at(s);
             let one_minus = (1.0 - kappa_r * d).max(0.1);
@@ -57,7 +69,7 @@ pub fn to_trajectory(
                 / one_minus;
             let p = ref_pose.position() + ref_pose.left() * d;
             TrajectoryPoint {
-                t: t0 + k as f64 * dt,
+                t: t0 + k as f64 * dt + tau,
                 pose: Pose::new(
                     p.x,
                     p.y,
@@ -70,6 +82,20 @@ pub fn to_trajectory(
         })
         .collect();
     Trajectory::new(points)
+}
+
+/// Position, rate and acceleration `tau` into step `k` of a constant-jerk
+/// triple integrator given at its knots; exactly the knot at `tau = 0`.
+fn at((x, v, a): (&[f64], &[f64], &[f64]), k: usize, tau: f64, dt: f64) -> (f64, f64, f64) {
+    if tau == 0.0 || k + 1 >= x.len() {
+        return (x[k], v[k], a[k]);
+    }
+    let j = (a[k + 1] - a[k]) / dt;
+    (
+        x[k] + v[k] * tau + a[k] * tau * tau / 2.0 + j * tau * tau * tau / 6.0,
+        v[k] + a[k] * tau + j * tau * tau / 2.0,
+        a[k] + j * tau,
+    )
 }
 
 #[cfg(test)]
@@ -103,7 +129,7 @@ mod tests {
             slacks: Default::default(),
         };
         let lat = LateralPlan::hold(0.0, 40);
-        let tr = to_trajectory(&path, 3.0, 10.0, 0.1, &speed, &lat, 0.5);
+        let tr = to_trajectory(&path, 3.0, 10.0, 0.1, 1, &speed, &lat, 0.5);
         assert_eq!(tr.points.len(), 41);
         assert!((tr.points[40].t - 7.0).abs() < 1e-12);
         for p in &tr.points {
@@ -127,7 +153,7 @@ mod tests {
             slacks: Default::default(),
         };
         let lat = LateralPlan::hold(1.0, 40);
-        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, &speed, &lat, 0.5);
+        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, 1, &speed, &lat, 0.5);
         let p = tr.points[20];
         assert!((p.curvature - 1.0 / 199.0).abs() < 1e-4, "{}", p.curvature);
         assert!((p.v - 10.0 * (1.0 - 1.0 / 200.0)).abs() < 1e-3);
@@ -145,8 +171,36 @@ mod tests {
         };
         let mut lat = LateralPlan::hold(0.0, 40);
         lat.d_dot = vec![1.0; 41];
-        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, &speed, &lat, 0.5);
+        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, 1, &speed, &lat, 0.5);
         let he = path.to_frenet(&tr.points[3].pose).heading_error;
         assert!((he - (0.1f64).atan()).abs() < 1e-6, "{he}");
+    }
+
+    #[test]
+    fn substeps_follow_the_constant_jerk_motion_between_knots() {
+        // Knots 0.2 s apart of s(t) = t³ (jerk 6 m/s³, from rest) and a
+        // straight path: the sample 0.1 s into the step from t = 0.4 s is
+        // at s = 0.5³ = 0.125 m, speed 3·0.5² = 0.75, acceleration 3.
+        let map = arc_map(1e6);
+        let path = ReferencePath::build(&map, LaneId(0), &[], 100.0);
+        let t = |k: usize| k as f64 * 0.2;
+        let speed = SpeedPlan {
+            s: (0..=10).map(|k| t(k).powi(3)).collect(),
+            v: (0..=10).map(|k| 3.0 * t(k).powi(2)).collect(),
+            a: (0..=10).map(|k| 6.0 * t(k)).collect(),
+            slacks: Default::default(),
+        };
+        let lat = LateralPlan::hold(0.5, 10);
+        let tr = to_trajectory(&path, 1.0, 10.0, 0.2, 2, &speed, &lat, 0.5);
+        assert_eq!(tr.points.len(), 21);
+        let p = tr.points[5];
+        assert!((p.t - 1.5).abs() < 1e-12);
+        let f = path.to_frenet(&p.pose);
+        assert!((f.s - (10.0 + 0.125)).abs() < 1e-6, "{}", f.s);
+        assert!((f.d - 0.5).abs() < 1e-9);
+        assert!((p.v - 0.75).abs() < 1e-9 && (p.a - 3.0).abs() < 1e-12);
+        // Knots are reproduced exactly.
+        assert_eq!(tr.points[4].a, speed.a[2]);
+        assert!((tr.points[20].t - 3.0).abs() < 1e-12);
     }
 }

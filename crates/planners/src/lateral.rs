@@ -74,10 +74,14 @@ pub struct LateralConfig {
 impl Default for LateralConfig {
     fn default() -> Self {
         Self {
-            w_offset: 1.0,
-            w_rate: 1.0,
-            w_accel: 5.0,
-            w_jerk: 10.0,
+            // Stage weights for the default 0.2 s grid: half of what 0.1 s
+            // steps used, so the terminal weights keep their pull (the
+            // R = 200 m S-curve test tracks within 0.174 m; 0.217 m with
+            // the 0.1 s weights on this grid).
+            w_offset: 0.5,
+            w_rate: 0.5,
+            w_accel: 2.5,
+            w_jerk: 5.0,
             w_terminal_offset: 10.0,
             w_terminal_rate: 10.0,
             w_terminal_accel: 10.0,

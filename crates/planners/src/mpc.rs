@@ -7,6 +7,14 @@
 //! [`PlanInfo::qp_failures`] and replaced by a fallback — jerk-limited
 //! braking for the speed, holding the current offset for the path — so a
 //! trajectory is always returned.
+//!
+//! **Grid.** The QPs use N = 20 steps of Δt = 0.2 s (a 4 s horizon); the
+//! trajectory handed to the safety layer and tracker is sampled every 0.1 s
+//! from the exact constant-jerk motion between the knots
+//! ([`crate::PlannerConfig::substeps`]). Halving the QP size halves the
+//! solve time, which is most of a closed-loop tick; with 40 × 0.1 s steps
+//! `ours` on the dev split took 109 s wall against 59 s on this grid (2
+//! cores), at the same realization.
 
 use crate::PlanInfo;
 use crate::frenet_trajectory;
@@ -104,6 +112,8 @@ pub struct Horizon {
     pub steps: usize,
     /// Step Δt (s).
     pub dt: f64,
+    /// Trajectory samples per step (see [`crate::PlannerConfig::substeps`]).
+    pub substeps: usize,
 }
 
 /// When a new plan continues from the last one rather than from the
@@ -250,7 +260,7 @@ impl Mpc {
         req: &SpeedRequest,
         info: &mut PlanInfo,
     ) -> (SpeedPlan, bool) {
-        let Horizon { steps: n, dt } = self.horizon;
+        let Horizon { steps: n, dt, .. } = self.horizon;
         let v0 = fs.s_dot.max(0.0);
         let cruise = |rate: f64| speed_profile::ramp(v0, req.target, rate, n, dt);
         let v_ref = match req.profile {
@@ -428,6 +438,7 @@ impl Mpc {
             t0,
             fs.s,
             self.horizon.dt,
+            self.horizon.substeps,
             &speed,
             &lateral,
             max_curvature,

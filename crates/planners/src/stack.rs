@@ -38,6 +38,7 @@ impl Core {
             Horizon {
                 steps: cfg.steps,
                 dt: cfg.dt,
+                substeps: cfg.substeps,
             },
             cfg.lateral,
             cfg.longitudinal,
@@ -314,7 +315,8 @@ const STOP_NOTE: &str = "fallback stop: ";
 /// The straight fallback stop, status Blocked, with `why` in the note.
 fn stop_plan(cfg: &PlannerConfig, input: &PlanningInput<'_>, why: String) -> Plan {
     let (steps, dt) = if cfg.validate().is_ok() {
-        (cfg.steps, cfg.dt)
+        // Sampled as finely as the planners' own trajectories.
+        (cfg.steps * cfg.substeps, cfg.dt / cfg.substeps as f64)
     } else {
         (40, 0.1)
     };

@@ -16,8 +16,10 @@ fn to_parry(b: &OrientedBox) -> (PPose, Cuboid) {
 
 /// Whether two oriented boxes overlap (touching counts).
 pub fn boxes_intersect(a: &OrientedBox, b: &OrientedBox) -> bool {
-    // Cheap bounding-circle rejection first.
-    let r = 0.5 * (a.length.hypot(a.width) + b.length.hypot(b.width));
+    // Cheap bounding-circle rejection first, padded so rounding in the
+    // radii can only let a pair through to the exact test, never reject it.
+    let radius = |l: f64, w: f64| (l * l + w * w).sqrt();
+    let r = 0.5 * (radius(a.length, a.width) + radius(b.length, b.width)) * (1.0 + 1e-9);
     if (a.center.position() - b.center.position()).norm_squared() > r * r {
         return false;
     }

@@ -106,23 +106,40 @@ pub struct Polygon {
 impl Polygon {
     /// Whether `p` lies inside or on the boundary (even–odd rule).
     pub fn contains(&self, p: Vec2) -> bool {
+        self.contains_over(p, 0..self.points.len())
+    }
+
+    /// [`Polygon::contains`] over a subset of the edges: those that can
+    /// cross the horizontal through `p` or pass within the boundary
+    /// tolerance of it must all be listed. Edge `i` joins vertex `i` and its
+    /// predecessor. Parity and "on an edge" do not depend on edge order.
+    fn contains_over(&self, p: Vec2, edges: impl Iterator<Item = usize>) -> bool {
         let n = self.points.len();
         if n < 3 {
             return false;
         }
         let mut inside = false;
-        let mut j = n - 1;
-        for i in 0..n {
-            let (a, b) = (self.points[i], self.points[j]);
+        let mut on_boundary = false;
+        for i in edges {
+            let (a, b) = (self.points[i], self.points[(i + n - 1) % n]);
             if (a.y > p.y) != (b.y > p.y) {
                 let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
                 if p.x < x {
                     inside = !inside;
                 }
             }
-            j = i;
+            // Only edges whose bounds, padded well beyond the 1e-9
+            // tolerance, hold `p` can pass within 1e-9 of it.
+            if !on_boundary
+                && p.x >= a.x.min(b.x) - BOUNDARY_PAD
+                && p.x <= a.x.max(b.x) + BOUNDARY_PAD
+                && p.y >= a.y.min(b.y) - BOUNDARY_PAD
+                && p.y <= a.y.max(b.y) + BOUNDARY_PAD
+            {
+                on_boundary = segment_distance(p, a, b) < 1e-9;
+            }
         }
-        inside || self.distance_to_boundary(p) < 1e-9
+        inside || on_boundary
     }
 
     /// Distance from `p` to the polygon's boundary.
@@ -155,6 +172,72 @@ impl Polygon {
     }
 }
 
+/// Padding of edge bounds in the polygon tests, far above the 1e-9
+/// on-boundary tolerance and the rounding of the tests themselves.
+const BOUNDARY_PAD: f64 = 1e-6;
+
+/// A polygon with its edges bucketed into horizontal bands, so a point test
+/// looks only at the edges spanning the point's height instead of all of
+/// them. Answers exactly as [`Polygon::contains`]: every edge that can
+/// change the answer spans the query height (padded), and such edges are
+/// all in the query's band.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandedPolygon {
+    polygon: Polygon,
+    /// Lower edge of band 0 and the band height (m).
+    y0: f64,
+    dy: f64,
+    /// Edge indices per band, ascending.
+    bands: Vec<Vec<u32>>,
+}
+
+impl BandedPolygon {
+    /// Buckets `polygon`'s edges, about four edges' height per band.
+    pub fn new(polygon: Polygon) -> Self {
+        let n = polygon.points.len();
+        let (lo, hi) = polygon.bounds();
+        let count = (n / 4).clamp(1, 4096);
+        let y0 = lo.y - BOUNDARY_PAD;
+        let dy = ((hi.y + BOUNDARY_PAD - y0) / count as f64).max(f64::MIN_POSITIVE);
+        let mut bands = vec![Vec::new(); count];
+        for i in 0..n {
+            let (a, b) = (polygon.points[i], polygon.points[(i + n - 1) % n]);
+            let first = band_of(a.y.min(b.y) - BOUNDARY_PAD, y0, dy, count);
+            let last = band_of(a.y.max(b.y) + BOUNDARY_PAD, y0, dy, count);
+            for band in &mut bands[first..=last] {
+                band.push(i as u32);
+            }
+        }
+        Self {
+            polygon,
+            y0,
+            dy,
+            bands,
+        }
+    }
+
+    /// The polygon.
+    pub fn polygon(&self) -> &Polygon {
+        &self.polygon
+    }
+
+    /// Whether `p` lies inside or on the boundary; equals
+    /// [`Polygon::contains`].
+    pub fn contains(&self, p: Vec2) -> bool {
+        if self.bands.is_empty() || !p.y.is_finite() {
+            return self.polygon.contains(p);
+        }
+        let band = band_of(p.y, self.y0, self.dy, self.bands.len());
+        self.polygon
+            .contains_over(p, self.bands[band].iter().map(|&i| i as usize))
+    }
+}
+
+/// Band holding height `y`, clamped to the bands (monotone in `y`).
+fn band_of(y: f64, y0: f64, dy: f64, count: usize) -> usize {
+    (((y - y0) / dy).floor().max(0.0) as usize).min(count - 1)
+}
+
 /// Distance from `p` to the segment `a`–`b`.
 pub fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     let ab = b - a;
@@ -185,6 +268,57 @@ mod tests {
         // Facing +y: front-left is at (1-1, 2+2).
         assert!((c[0] - Vec2::new(0.0, 4.0)).norm() < 1e-12);
         assert!((c[2] - Vec2::new(2.0, 0.0)).norm() < 1e-12);
+    }
+
+    /// A wavy ring: a closed polygon with many edges at all slopes, some
+    /// horizontal.
+    fn ring(n: usize, wobble: f64) -> Polygon {
+        Polygon {
+            points: (0..n)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / n as f64;
+                    let r = 50.0 + wobble * (7.0 * t).sin();
+                    let y = (r * t.sin() * 4.0).round() / 4.0;
+                    Vec2::new(r * t.cos(), y)
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn banded_polygon_agrees_on_vertices_edges_and_outside() {
+        let poly = ring(300, 6.0);
+        let banded = BandedPolygon::new(poly.clone());
+        let pts = &poly.points;
+        for (k, a) in pts.iter().enumerate() {
+            let b = pts[(k + 1) % pts.len()];
+            for p in [
+                *a,
+                (a + b) / 2.0,
+                a + Vec2::new(0.0, 1e-3),
+                Vec2::new(a.x, 200.0),
+            ] {
+                assert_eq!(banded.contains(p), poly.contains(p), "{p:?}");
+            }
+            assert!(banded.contains(*a) && banded.contains((a + b) / 2.0));
+        }
+        assert!(banded.contains(Vec2::new(0.0, 0.0)) == poly.contains(Vec2::new(0.0, 0.0)));
+        assert!(!banded.contains(Vec2::new(0.0, -80.0)));
+        assert!(!banded.contains(Vec2::new(f64::NAN, 0.0)));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn banded_polygon_equals_the_full_edge_scan(
+            n in 3usize..400,
+            wobble in 0.0f64..20.0,
+            x in -80.0f64..80.0,
+            y in -80.0f64..80.0,
+        ) {
+            let poly = ring(n, wobble);
+            let p = Vec2::new(x, y);
+            proptest::prop_assert_eq!(BandedPolygon::new(poly.clone()).contains(p), poly.contains(p));
+        }
     }
 
     #[test]

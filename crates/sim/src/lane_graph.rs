@@ -11,7 +11,7 @@
 //! neighbours only; lanes of the opposite direction are not neighbours.
 
 use crate::frenet::{self, Frenet};
-use crate::geometry::{Polygon, Pose, Vec2, wrap_angle};
+use crate::geometry::{BandedPolygon, Polygon, Pose, Vec2, wrap_angle};
 use crate::polyline::Polyline;
 use rstar::primitives::{GeomWithData, Rectangle};
 use rstar::{AABB, RTree};
@@ -191,7 +191,7 @@ type IndexEntry = GeomWithData<Rectangle<[f64; 2]>, usize>;
 #[derive(Debug, Clone)]
 pub struct LaneGraph {
     lanes: Vec<Lane>,
-    polygons: Vec<Polygon>,
+    polygons: Vec<BandedPolygon>,
     extra_drivable: Vec<Polygon>,
     by_id: std::collections::HashMap<LaneId, usize>,
     index: RTree<IndexEntry>,
@@ -301,7 +301,10 @@ impl LaneGraph {
                 }
             }
         }
-        let polygons: Vec<Polygon> = lanes.iter().map(Lane::polygon).collect();
+        let polygons: Vec<BandedPolygon> = lanes
+            .iter()
+            .map(|l| BandedPolygon::new(l.polygon()))
+            .collect();
         let mut entries = Vec::new();
         for (i, lane) in lanes.iter().enumerate() {
             let margin = lane.width;
@@ -382,7 +385,7 @@ impl LaneGraph {
 
     /// The polygon of lane `id`.
     pub fn lane_polygon(&self, id: LaneId) -> &Polygon {
-        &self.polygons[self.by_id[&id]]
+        self.polygons[self.by_id[&id]].polygon()
     }
 
     /// Extra drivable areas beyond the lanes.
@@ -419,30 +422,41 @@ impl LaneGraph {
     /// Every lane whose area contains `p`, with Frenet coordinates. Uses the
     /// spatial index, then an exact polygon test.
     pub fn lanes_at(&self, p: Vec2) -> Vec<LaneHit> {
-        let mut hits: Vec<LaneHit> = Vec::new();
-        let env = AABB::from_point([p.x, p.y]);
-        let mut seen: Vec<usize> = Vec::new();
-        for e in self.index.locate_in_envelope_intersecting(&env) {
-            let i = e.data;
-            if seen.contains(&i) {
-                continue;
-            }
-            seen.push(i);
-            if self.polygons[i].contains(p) {
+        let mut hits: Vec<LaneHit> = self
+            .containing(p)
+            .map(|i| {
                 let lane = &self.lanes[i];
                 let pr = lane.centerline.project(p);
-                hits.push(LaneHit {
+                LaneHit {
                     lane: lane.id,
                     frenet: Frenet {
                         s: pr.s,
                         d: pr.d,
                         heading_error: 0.0,
                     },
-                });
-            }
-        }
+                }
+            })
+            .collect();
         hits.sort_by_key(|h| h.lane);
         hits
+    }
+
+    /// Indices (into `lanes`) of the lanes whose polygon contains `p`, each
+    /// once: index candidates, then the exact polygon test.
+    fn containing(&self, p: Vec2) -> impl Iterator<Item = usize> + '_ {
+        let env = AABB::from_point([p.x, p.y]);
+        let mut seen: Vec<usize> = Vec::new();
+        self.index
+            .locate_in_envelope_intersecting(&env)
+            .map(|e| e.data)
+            .filter(move |&i| {
+                if seen.contains(&i) {
+                    return false;
+                }
+                seen.push(i);
+                true
+            })
+            .filter(move |&i| self.polygons[i].contains(p))
     }
 
     /// The lane that best explains a pose: among the lanes containing its
@@ -501,7 +515,7 @@ impl LaneGraph {
 
     /// Whether `p` is inside some lane or extra drivable area.
     pub fn is_drivable(&self, p: Vec2) -> bool {
-        !self.lanes_at(p).is_empty() || self.extra_drivable.iter().any(|a| a.contains(p))
+        self.containing(p).next().is_some() || self.extra_drivable.iter().any(|a| a.contains(p))
     }
 
     /// How far `p` lies outside the drivable area (0 inside).
@@ -513,7 +527,7 @@ impl LaneGraph {
         let env = AABB::from_corners([p.x - r, p.y - r], [p.x + r, p.y + r]);
         let mut best = f64::INFINITY;
         for e in self.index.locate_in_envelope_intersecting(&env) {
-            best = best.min(self.polygons[e.data].distance_outside(p));
+            best = best.min(self.polygons[e.data].polygon().distance_outside(p));
         }
         for a in &self.extra_drivable {
             best = best.min(a.distance_outside(p));
@@ -649,7 +663,7 @@ mod tests {
                 .lanes()
                 .iter()
                 .enumerate()
-                .filter(|(i, _)| g.polygons[*i].contains(p))
+                .filter(|(i, _)| g.polygons[*i].polygon().contains(p))
                 .map(|(_, l)| l.id)
                 .collect();
             prop_assert_eq!(fast, slow);

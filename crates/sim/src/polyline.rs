@@ -13,7 +13,14 @@ pub struct Polyline {
     points: Vec<Vec2>,
     /// Arc length at each vertex; `s[0] = 0`.
     s: Vec<f64>,
+    /// Axis-aligned bounds of each run of [`CHUNK`] segments: a lower bound
+    /// on the distance to any segment of the run, so [`Polyline::project`]
+    /// skips runs that cannot hold the closest point. Derived from `points`.
+    chunks: Vec<(Vec2, Vec2)>,
 }
+
+/// Segments per bounding box in [`Polyline::project`]'s pruning.
+const CHUNK: usize = 8;
 
 /// Why a list of points is not a usable polyline.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -62,7 +69,20 @@ impl Polyline {
             }
             s.push(s[i - 1] + l);
         }
-        Ok(Self { points, s })
+        let chunks = (0..points.len() - 1)
+            .step_by(CHUNK)
+            .map(|start| {
+                let end = (start + CHUNK).min(points.len() - 1);
+                let mut lo = points[start];
+                let mut hi = lo;
+                for p in &points[start + 1..=end] {
+                    lo = lo.inf(p);
+                    hi = hi.sup(p);
+                }
+                (lo, hi)
+            })
+            .collect();
+        Ok(Self { points, s, chunks })
     }
 
     /// A straight line from `a` to `b`.
@@ -164,10 +184,15 @@ impl Polyline {
     /// Projects `p` onto the polyline. Points beyond either end project onto
     /// the extension of the end segment, so `s` can be negative or exceed the
     /// length; that keeps the Frenet map invertible near lane ends.
+    ///
+    /// The closest segment is the first one (lowest index) at the smallest
+    /// distance. Runs of segments whose bounding box lies farther than the
+    /// best distance so far are skipped, which never changes the answer.
     pub fn project(&self, p: Vec2) -> Projection {
         let n = self.points.len() - 1;
-        let mut best = (f64::INFINITY, 0usize, 0.0f64);
-        for i in 0..n {
+        // (squared distance, segment, parameter); ties go to the lower index.
+        let mut best = (f64::INFINITY, usize::MAX, 0.0f64);
+        let consider = |i: usize, best: &mut (f64, usize, f64)| {
             let a = self.points[i];
             let ab = self.points[i + 1] - a;
             let len2 = ab.norm_squared();
@@ -177,9 +202,40 @@ impl Polyline {
             }
             let q = a + ab * t;
             let dist2 = (p - q).norm_squared();
-            if dist2 < best.0 {
-                best = (dist2, i, t);
+            if dist2 < best.0 || (dist2 == best.0 && i < best.1) {
+                *best = (dist2, i, t);
             }
+        };
+        // The end segments extrapolate, so box bounds do not hold for them.
+        consider(0, &mut best);
+        consider(n - 1, &mut best);
+        let lower_bound = |(lo, hi): &(Vec2, Vec2)| {
+            let dx = (lo.x - p.x).max(p.x - hi.x).max(0.0);
+            let dy = (lo.y - p.y).max(p.y - hi.y).max(0.0);
+            // Shrunk a little so rounding in `consider` cannot undercut it.
+            (dx * dx + dy * dy) * (1.0 - 1e-9)
+        };
+        // Visit the nearest run first, so the bound prunes most of the rest.
+        let nearest = self
+            .chunks
+            .iter()
+            .map(lower_bound)
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(0, |(k, _)| k);
+        let order =
+            std::iter::once(nearest).chain((0..self.chunks.len()).filter(|&k| k != nearest));
+        for k in order {
+            if lower_bound(&self.chunks[k]) > best.0 {
+                continue;
+            }
+            for i in k * CHUNK..((k + 1) * CHUNK).min(n) {
+                consider(i, &mut best);
+            }
+        }
+        if best.1 == usize::MAX {
+            // Only for a non-finite query: fall back to the start.
+            best = (f64::INFINITY, 0, 0.0);
         }
         let (_, i, t) = best;
         let a = self.points[i];
@@ -264,5 +320,59 @@ mod tests {
         assert!((c.length() - 157.08).abs() < 0.05, "{}", c.length());
         assert!((c.curvature_at(80.0) - 0.01).abs() < 1e-4);
         assert!((c.heading_at(c.length() / 2.0) - std::f64::consts::FRAC_PI_4).abs() < 0.01);
+    }
+
+    /// The unpruned definition: the first segment at the smallest distance.
+    fn project_brute(l: &Polyline, p: Vec2) -> (usize, f64) {
+        let pts = l.points();
+        let n = pts.len() - 1;
+        let mut best = (f64::INFINITY, 0usize);
+        for i in 0..n {
+            let (a, ab) = (pts[i], pts[i + 1] - pts[i]);
+            let mut t = (p - a).dot(&ab) / ab.norm_squared();
+            if !((i == 0 && t < 0.0) || (i == n - 1 && t > 1.0)) {
+                t = t.clamp(0.0, 1.0);
+            }
+            let d2 = (p - (a + ab * t)).norm_squared();
+            if d2 < best.0 {
+                best = (d2, i);
+            }
+        }
+        (best.1, best.0.sqrt())
+    }
+
+    #[test]
+    fn pruned_projection_on_a_hairpin_picks_the_near_leg() {
+        // Out 100 m along y = 0, back along y = 4: a point at y = 1.5 is
+        // nearer the outbound leg, one at y = 2.5 the return leg.
+        let mut pts: Vec<Vec2> = (0..=100).map(|k| Vec2::new(k as f64, 0.0)).collect();
+        pts.extend((0..=100).rev().map(|k| Vec2::new(k as f64, 4.0)));
+        pts.remove(101);
+        pts.insert(101, Vec2::new(101.0, 2.0));
+        let l = Polyline::new(pts).unwrap();
+        let near = l.project(Vec2::new(30.5, 1.5));
+        assert_eq!(near.segment, 30);
+        assert!((near.d - 1.5).abs() < 1e-12 && (near.s - 30.5).abs() < 1e-12);
+        let far = l.project(Vec2::new(30.5, 2.5));
+        assert!(far.segment > 101, "{far:?}");
+        assert!((far.d.abs() - 1.5).abs() < 1e-12);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn pruned_projection_equals_the_exhaustive_scan(
+            radius in 20.0f64..400.0,
+            angle in 0.1f64..6.0,
+            n in 2usize..200,
+            x in -300.0f64..300.0,
+            y in -300.0f64..500.0,
+        ) {
+            let l = arc(radius, angle, n);
+            let p = Vec2::new(x, y);
+            let pr = l.project(p);
+            let (segment, dist) = project_brute(&l, p);
+            proptest::prop_assert_eq!(pr.segment, segment);
+            proptest::prop_assert_eq!(pr.d.abs(), dist);
+        }
     }
 }

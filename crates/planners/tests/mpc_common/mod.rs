@@ -1,7 +1,7 @@
 //! Shared closed-loop harness of the MPC planner tests: scenes built in
 //! code, then planner → LQR tracker → `Simulation::step`, re-planning every
 //! tick with a fresh scene graph. Every plan is checked for the contract
-//! (41 samples 0.1 s apart from the current time, finite, v ≥ 0) as it is
+//! (N·M + 1 = 41 samples 0.1 s apart from the current time, finite, v ≥ 0) as it is
 //! produced.
 
 #![allow(dead_code)]
@@ -138,7 +138,8 @@ pub fn centre_offset(map: &LaneGraph, lane: LaneId, ego: &EgoState) -> f64 {
 /// Checks the planner contract on one plan.
 pub fn check_plan(plan: &Plan, now: f64, limit: f64) {
     let pts = &plan.trajectory.points;
-    let horizon = PlannerConfig::default().steps;
+    let cfg = PlannerConfig::default();
+    let horizon = cfg.steps * cfg.substeps;
     assert_eq!(pts.len(), horizon + 1, "trajectory length at t = {now}");
     assert!(
         (pts[0].t - now).abs() < 1e-9,
