@@ -59,8 +59,12 @@ pub fn to_trajectory(
             let kappa_r = line.curvature_at(s);
             let one_minus = (1.0 - kappa_r * d).max(0.1);
             let sd = s_dot.max(CRAWL_SPEED);
+            // Below the crawl speed ṡ is held at the floor, so its rate is
+            // zero there too: braking into a stop must not turn a small ḋ
+            // into a large d'' (a sharp turn the tracker would steer for).
+            let sd_rate = if s_dot < CRAWL_SPEED { 0.0 } else { s_ddot };
             let d1 = d_dot / sd;
-            let d2 = (d_ddot - d1 * s_ddot) / (sd * sd);
+            let d2 = (d_ddot - d1 * sd_rate) / (sd * sd);
             let tan_dt = d1 / one_minus;
             let dtheta = tan_dt.atan();
             let cos_dt = dtheta.cos();
@@ -202,5 +206,31 @@ mod tests {
         // Knots are reproduced exactly.
         assert_eq!(tr.points[4].a, speed.a[2]);
         assert!((tr.points[20].t - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn braking_below_the_crawl_speed_does_not_bend_the_path() {
+        // 0.3 m/s and braking at 2 m/s², drifting sideways at 0.05 m/s with
+        // no lateral acceleration, on a straight: d' = 0.05/0.5 = 0.1 (the
+        // floored speed) and d'' = 0, so the curvature is 0. Taking s̈ into
+        // d'' would give (0 − 0.1·(−2))/0.25 = 0.8 1/m, a full lock.
+        let map = arc_map(1e6);
+        let path = ReferencePath::build(&map, LaneId(0), &[], 100.0);
+        let speed = SpeedPlan {
+            s: vec![0.0; 3],
+            v: vec![0.3; 3],
+            a: vec![-2.0; 3],
+            slacks: Default::default(),
+        };
+        let mut lat = LateralPlan::hold(0.0, 2);
+        lat.d_dot = vec![0.05; 3];
+        let tr = to_trajectory(&path, 0.0, 10.0, 0.1, 1, &speed, &lat, 0.5);
+        assert!(
+            tr.points[0].curvature.abs() < 1e-5,
+            "{}",
+            tr.points[0].curvature
+        );
+        let he = path.to_frenet(&tr.points[0].pose).heading_error;
+        assert!((he - 0.1f64.atan()).abs() < 1e-6, "{he}");
     }
 }

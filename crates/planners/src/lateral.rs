@@ -88,7 +88,10 @@ impl Default for LateralConfig {
             max_accel: 2.0,
             max_jerk: 3.0,
             max_heading_error: 0.3,
-            min_lateral_speed: 0.1,
+            // A car cannot move sideways in place: a crawl that is allowed
+            // 0.1 m/s sideways asks for a heading of atan(0.1/0.5) ≈ 0.2
+            // rad, which the tracker steers hard for as it stops.
+            min_lateral_speed: 0.01,
             margin: 0.2,
             slack_penalty: 1.0e3,
         }
