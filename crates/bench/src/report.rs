@@ -83,6 +83,79 @@ pub struct TimingBlock {
     pub ms_per_step: f64,
     /// Worker threads.
     pub threads: usize,
+    /// Distinct pairs among the executed runs.
+    #[serde(default)]
+    pub pairs: usize,
+    /// Pairs per second: distinct pairs over the wall time (each pair run
+    /// by every selected method).
+    #[serde(default)]
+    pub pairs_per_s: f64,
+    /// Per method label, over its executed runs.
+    #[serde(default)]
+    pub by_method: BTreeMap<String, MethodTiming>,
+}
+
+/// Wall-clock figures of one method's executed runs. Runs share the
+/// cores, so these are CPU-time-like costs, not shares of the total wall.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MethodTiming {
+    /// Runs executed.
+    pub runs: usize,
+    /// Median wall time of one run (ms).
+    pub median_run_ms: f64,
+    /// Sum of run wall times over simulated steps (ms).
+    pub ms_per_step: f64,
+}
+
+impl TimingBlock {
+    /// The figures of `runs`, executed in `wall_s` seconds on `threads`
+    /// workers.
+    pub fn of(runs: &[RunRecord], wall_s: f64, threads: usize) -> Self {
+        let all: Vec<&RunRecord> = runs.iter().collect();
+        let per_step = |rs: &[&RunRecord]| {
+            let steps: f64 = rs.iter().map(|r| r.steps as f64).sum();
+            let ms: f64 = rs.iter().map(|r| r.timing.wall_ms).sum();
+            if steps > 0.0 { ms / steps } else { 0.0 }
+        };
+        let mut groups: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        for r in runs {
+            groups.entry(label(r)).or_default().push(r);
+        }
+        let by_method = groups
+            .into_iter()
+            .map(|(m, rs)| {
+                let mut ms: Vec<f64> = rs.iter().map(|r| r.timing.wall_ms).collect();
+                ms.sort_by(f64::total_cmp);
+                let median = match ms.len() {
+                    0 => 0.0,
+                    n if n % 2 == 1 => ms[n / 2],
+                    n => 0.5 * (ms[n / 2 - 1] + ms[n / 2]),
+                };
+                let t = MethodTiming {
+                    runs: rs.len(),
+                    median_run_ms: median,
+                    ms_per_step: per_step(&rs),
+                };
+                (m, t)
+            })
+            .collect();
+        let pairs = runs
+            .iter()
+            .map(|r| r.pair_id.as_str())
+            .collect::<std::collections::BTreeSet<_>>()
+            .len();
+        let wall = wall_s.max(1e-9);
+        TimingBlock {
+            runs_executed: runs.len(),
+            wall_s,
+            runs_per_s: runs.len() as f64 / wall,
+            ms_per_step: per_step(&all),
+            threads: threads.max(1),
+            pairs,
+            pairs_per_s: pairs as f64 / wall,
+            by_method,
+        }
+    }
 }
 
 /// The whole summary.
@@ -302,10 +375,23 @@ fn latency_table(s: &Summary) -> String {
 
 /// The timing block as Markdown.
 pub fn timing(t: &TimingBlock) -> String {
-    format!(
-        "| runs executed | threads | wall (s) | runs/s | ms per simulated step |\n|---|---|---|---|---|\n| {} | {} | {:.1} | {:.2} | {:.3} |\n",
-        t.runs_executed, t.threads, t.wall_s, t.runs_per_s, t.ms_per_step
-    )
+    let mut out = format!(
+        "| runs executed | pairs | threads | wall (s) | runs/s | pairs/s | ms per simulated step |\n|---|---|---|---|---|---|---|\n| {} | {} | {} | {:.1} | {:.2} | {:.2} | {:.3} |\n",
+        t.runs_executed, t.pairs, t.threads, t.wall_s, t.runs_per_s, t.pairs_per_s, t.ms_per_step
+    );
+    if !t.by_method.is_empty() {
+        out.push_str(
+            "\n| method | runs | median ms per run | ms per simulated step |\n|---|---|---|---|\n",
+        );
+        for (m, mt) in &t.by_method {
+            let _ = writeln!(
+                out,
+                "| {m} | {} | {:.1} | {:.3} |",
+                mt.runs, mt.median_run_ms, mt.ms_per_step
+            );
+        }
+    }
+    out
 }
 
 /// The full Markdown report.
@@ -355,4 +441,43 @@ pub fn csv(s: &Summary) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(pair: &str, method: &str, steps: u32, wall_ms: f64) -> RunRecord {
+        let line = r#"{"key":"P0001/ours@oracle/0","pair_id":"P0001","instruction_id":"I0001","scenario":"S0031","ego_lane":2,"method":"ours","category":"Mode III (scheduling)","llm":"oracle","model":"-","latency_s":0,"latency_model":"0","intents":["change_left"],"density":"medium","label":["change_left"],"predicted":["change_left"],"intent_correct":true,"fallback":false,"scores":{"no_at_fault_collisions":1,"ttc":1,"drivable":1,"speed_limit":1,"direction":1,"progress":0.92,"making_progress":1,"comfort":1,"score":0.97},"realization":{"completed":1,"total":1,"completion_times":[6.2],"realized":true},"llm_usage":{"calls":1,"prompt_tokens":0,"completion_tokens":0,"sim_latency_s":0},"steps":200,"trace":{"steps_entered":["change_left_1"],"planner_ticks":{},"blocked_ticks":0,"interventions":0,"timeouts":0,"guard_interrupts":0,"outcome":"finished"},"metrics":{},"error":null,"timing":{"wall_ms":74.8,"llm_wall_ms":0}}"#;
+        let mut r: RunRecord = serde_json::from_str(line).unwrap();
+        r.pair_id = pair.into();
+        r.method = method.into();
+        r.llm = "-".into();
+        r.steps = steps;
+        r.timing.wall_ms = wall_ms;
+        r
+    }
+
+    #[test]
+    fn timing_counts_pairs_and_per_method_costs() {
+        let runs = vec![
+            run("P1", "idm", 100, 10.0),
+            run("P2", "idm", 300, 50.0),
+            run("P3", "idm", 200, 30.0),
+            run("P1", "pdm-closed", 100, 200.0),
+            run("P2", "pdm-closed", 100, 100.0),
+        ];
+        let t = TimingBlock::of(&runs, 2.0, 2);
+        assert_eq!((t.runs_executed, t.pairs, t.threads), (5, 3, 2));
+        assert_eq!(t.pairs_per_s, 1.5);
+        assert_eq!(t.runs_per_s, 2.5);
+        // 390 ms over 800 steps.
+        assert!((t.ms_per_step - 390.0 / 800.0).abs() < 1e-12);
+        let idm = &t.by_method["idm"];
+        assert_eq!((idm.runs, idm.median_run_ms), (3, 30.0));
+        assert!((idm.ms_per_step - 90.0 / 600.0).abs() < 1e-12);
+        let pdm = &t.by_method["pdm-closed"];
+        assert_eq!(pdm.median_run_ms, 150.0);
+        assert!(timing(&t).contains("| pdm-closed | 2 | 150.0 | 1.500 |"));
+    }
 }

@@ -393,15 +393,7 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         .filter(|r| wanted.contains(r.key.as_str()))
         .collect();
     let wall = started.elapsed().as_secs_f64();
-    let steps: f64 = new.iter().map(|r| r.steps as f64).sum();
-    let run_ms: f64 = new.iter().map(|r| r.timing.wall_ms).sum();
-    let timing = TimingBlock {
-        runs_executed: new.len(),
-        wall_s: wall,
-        runs_per_s: new.len() as f64 / wall.max(1e-9),
-        ms_per_step: if steps > 0.0 { run_ms / steps } else { 0.0 },
-        threads: cfg.jobs.max(1),
-    };
+    let timing = TimingBlock::of(&new, wall, cfg.jobs);
     let summary = report::summarize(&selected, timing);
     write_atomic(
         &cfg.out_dir.join("summary.json"),
