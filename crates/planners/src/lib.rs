@@ -1,5 +1,16 @@
 //! `point-planners`: the five Frenet MPC motion planners (QPs solved by
 //! Clarabel), the safety layer beneath them, and the baseline planners.
+//!
+//! A [`PlannerCommand`] (lane keep, change left/right, accelerate,
+//! decelerate) goes to the [`PlannerStack`], which plans one tick: the
+//! longitudinal QP ([`longitudinal`]) then the lateral QP ([`lateral`]) on a
+//! 20 × 0.2 s grid ([`mpc`]), mapped to a world-frame trajectory sampled
+//! every 0.1 s ([`frenet_trajectory`]). The [`safety`] layer checks every
+//! trajectory against forecast agents and replaces it by emergency braking
+//! when needed; no command can switch it off. [`closed_loop`] is the tick
+//! loop every method shares (plan, safety, LQR tracking, simulation step),
+//! and [`baselines`] holds IDM, PDM-Closed, log replay and the
+//! single-planner ablation behind the same [`EgoPlanner`] trait.
 
 pub mod baselines;
 pub mod closed_loop;
