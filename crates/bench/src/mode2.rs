@@ -55,7 +55,7 @@
 //! `predicted` is the sequence of behaviour instances executed, in order
 //! (repeated choices of a running instance are one entry). `intent_correct`
 //! compares it with the label up to a trailing `keep_lane` on either side
-//! ([`same_behaviours`]): a Mode II policy must choose something every
+//! ([`crate::realization::intent_matches`]): a Mode II policy must choose something every
 //! second, and the lane keeping after its last manoeuvre is idling, not a
 //! prediction. Every selector call counts in `llm_usage.calls` (LLM calls
 //! with their repair round; one per decision offline), with its tokens;
@@ -97,18 +97,6 @@ pub const EXPERT_LOOKAHEAD: f64 = 3.0;
 /// Speed difference to the expert (m/s) that the expert-route selector
 /// tolerates before accelerating or decelerating.
 pub const SPEED_DEADBAND: f64 = 1.0;
-
-/// Whether a predicted behaviour sequence matches a label, up to one
-/// trailing `keep_lane` on either side (kept when it is the only one).
-pub fn same_behaviours(predicted: &[String], label: &[String]) -> bool {
-    fn trim(v: &[String]) -> &[String] {
-        match v {
-            [rest @ .., last] if !rest.is_empty() && last == "keep_lane" => rest,
-            _ => v,
-        }
-    }
-    trim(predicted) == trim(label)
-}
 
 /// The running behaviour instance.
 #[derive(Debug, Clone, Copy)]
@@ -409,13 +397,8 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         .iter()
         .map(|b| b.name().to_string())
         .collect();
-    d.rec.intent_correct = Some(same_behaviours(&predicted, &d.rec.label));
-    d.rec.predicted = Some(predicted);
-    d.rec.fallback = fallback;
-    d.rec.latency_s = mean_latency;
     usage.sim_latency_s = mean_latency;
-    d.rec.llm_usage = usage;
-    d.rec.timing.llm_wall_ms = wall_ms;
+    d.record_llm(predicted, fallback, usage, wall_ms);
     d.trace.steps_entered = policy
         .history()
         .iter()
@@ -429,30 +412,4 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     };
     d.trace.planner_ticks = policy.planner_ticks.clone();
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn s(v: &[&str]) -> Vec<String> {
-        v.iter().map(|x| x.to_string()).collect()
-    }
-
-    #[test]
-    fn a_trailing_keep_lane_is_idling() {
-        let label = s(&["change_left"]);
-        assert!(same_behaviours(&s(&["change_left", "keep_lane"]), &label));
-        assert!(same_behaviours(&s(&["change_left"]), &label));
-        assert!(!same_behaviours(&s(&["keep_lane"]), &label));
-        assert!(same_behaviours(
-            &s(&["change_left"]),
-            &s(&["change_left", "keep_lane"])
-        ));
-        assert!(same_behaviours(&s(&["keep_lane"]), &s(&["keep_lane"])));
-        assert!(!same_behaviours(
-            &s(&["change_left", "change_left"]),
-            &label
-        ));
-    }
 }

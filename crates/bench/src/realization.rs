@@ -196,6 +196,21 @@ fn lane_with_index(map: &LaneGraph, from: LaneId, index: usize) -> Option<LaneId
     }
 }
 
+/// Intent recognition, one rule for every method: the predicted behaviour
+/// sequence equals the label, up to one trailing `keep_lane` on either
+/// side (kept when it is the only behaviour). Lane keeping after the last
+/// manoeuvre is what every method does anyway (a finished schedule falls
+/// back to it; a Mode II policy idles in it), so it is not a prediction.
+pub fn intent_matches(predicted: &[String], label: &[String]) -> bool {
+    fn trim(v: &[String]) -> &[String] {
+        match v {
+            [rest @ .., last] if !rest.is_empty() && last == "keep_lane" => rest,
+            _ => v,
+        }
+    }
+    trim(predicted) == trim(label)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -355,5 +370,23 @@ mod tests {
             &Thresholds::default(),
         );
         assert!((r.completion_times[0] - 5.0).abs() < 1e-9);
+    }
+
+    fn s(v: &[&str]) -> Vec<String> {
+        v.iter().map(|x| x.to_string()).collect()
+    }
+
+    #[test]
+    fn a_trailing_keep_lane_is_idling() {
+        let label = s(&["change_left"]);
+        assert!(intent_matches(&s(&["change_left", "keep_lane"]), &label));
+        assert!(intent_matches(&s(&["change_left"]), &label));
+        assert!(!intent_matches(&s(&["keep_lane"]), &label));
+        assert!(intent_matches(
+            &s(&["change_left"]),
+            &s(&["change_left", "keep_lane"])
+        ));
+        assert!(intent_matches(&s(&["keep_lane"]), &s(&["keep_lane"])));
+        assert!(!intent_matches(&s(&["change_left", "change_left"]), &label));
     }
 }

@@ -107,7 +107,8 @@ pub struct RunRecord {
     pub label: Vec<String>,
     /// Predicted behaviour sequence, for methods that predict one.
     pub predicted: Option<Vec<String>>,
-    /// Predicted == label, for methods that predict one.
+    /// Predicted matches the label, up to a trailing `keep_lane`
+    /// ([`crate::realization::intent_matches`]), for methods that predict one.
     pub intent_correct: Option<bool>,
     /// The interpretation fell back to lane keeping.
     pub fallback: bool,

@@ -25,7 +25,6 @@
 //! order manoeuvres (no overtake): those are the paradigm's limits.
 
 use crate::llm_spec::LlmSpec;
-use crate::mode2::same_behaviours;
 use crate::record::LlmUsage;
 use crate::runner::Drive;
 use point_llm_client::paradigms::RewardTerms;
@@ -92,17 +91,17 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         .iter()
         .map(|b| b.name().to_string())
         .collect();
-    d.rec.intent_correct = Some(same_behaviours(&predicted, &d.rec.label));
-    d.rec.predicted = Some(predicted);
-    d.rec.fallback = r.fallback;
-    d.rec.latency_s = latency;
-    d.rec.llm_usage = LlmUsage {
-        calls: (r.calls.len() as u32).max(1),
-        prompt_tokens: u64::from(r.usage.prompt_tokens),
-        completion_tokens: u64::from(r.usage.completion_tokens),
-        sim_latency_s: latency,
-    };
-    d.rec.timing.llm_wall_ms = r.latency_ms as f64;
+    d.record_llm(
+        predicted,
+        r.fallback,
+        LlmUsage {
+            calls: (r.calls.len() as u32).max(1),
+            prompt_tokens: u64::from(r.usage.prompt_tokens),
+            completion_tokens: u64::from(r.usage.completion_tokens),
+            sim_latency_s: latency,
+        },
+        r.latency_ms as f64,
+    );
     let mut pdm = PdmClosed::new(PdmConfig::default());
     let mut pending = Some(mods);
     let mut ticks = 0u32;

@@ -584,6 +584,26 @@ impl Drive<'_> {
 }
 
 impl Drive<'_> {
+    /// Records what an LLM-based method predicted and what its calls cost,
+    /// the same way for every method: the predicted behaviours and whether
+    /// they match the label ([`crate::realization::intent_matches`]), the
+    /// fallback flag, the usage (its `sim_latency_s` is the applied delay)
+    /// and the calls' wall time.
+    pub fn record_llm(
+        &mut self,
+        predicted: Vec<String>,
+        fallback: bool,
+        usage: LlmUsage,
+        llm_wall_ms: f64,
+    ) {
+        self.rec.intent_correct = Some(realization::intent_matches(&predicted, &self.rec.label));
+        self.rec.predicted = Some(predicted);
+        self.rec.fallback = fallback;
+        self.rec.latency_s = usage.sim_latency_s;
+        self.rec.llm_usage = usage;
+        self.rec.timing.llm_wall_ms = llm_wall_ms;
+    }
+
     /// The scene graph of the first tick: what an interpreter or paradigm
     /// is shown when the instruction arrives.
     pub fn first_scene(&self) -> point_sim::SceneGraph {

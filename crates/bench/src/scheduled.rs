@@ -118,20 +118,20 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         None => ScheduleRunner::lane_keeping(),
     }
     .map_err(|e| e.to_string())?;
-    d.rec.predicted = Some(interp.behaviours.clone());
-    d.rec.intent_correct = Some(interp.behaviours == d.rec.label);
-    d.rec.fallback = interp.fallback;
     // The schedule arrives after the modelled delay: fixed, sampled or
     // measured (the recorded latency under replay).
     let latency = d.applied_latency(&interp.record.calls);
-    d.rec.latency_s = latency;
-    d.rec.llm_usage = LlmUsage {
-        calls: interp.calls,
-        prompt_tokens: interp.record.usage.prompt_tokens.into(),
-        completion_tokens: interp.record.usage.completion_tokens.into(),
-        sim_latency_s: latency,
-    };
-    d.rec.timing.llm_wall_ms = interp.record.latency_ms as f64;
+    d.record_llm(
+        interp.behaviours.clone(),
+        interp.fallback,
+        LlmUsage {
+            calls: interp.calls,
+            prompt_tokens: interp.record.usage.prompt_tokens.into(),
+            completion_tokens: interp.record.usage.completion_tokens.into(),
+            sim_latency_s: latency,
+        },
+        interp.record.latency_ms as f64,
+    );
     let mut policy =
         ScheduledPolicy::new(runner, PlannerStack::new(PlannerConfig::default()), latency);
     while let Some(tick) = d.lp.tick(d.sim, &mut policy) {

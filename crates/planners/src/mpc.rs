@@ -13,7 +13,7 @@
 //! from the exact constant-jerk motion between the knots
 //! ([`crate::PlannerConfig::substeps`]). Halving the QP size halves the
 //! solve time, which is most of a closed-loop tick; with 40 × 0.1 s steps
-//! `ours` on the dev split took 109 s wall against 59 s on this grid (2
+//! `ours` on the dev split took 109 s wall against 58 s on this grid (2
 //! cores), at the same realization.
 
 use crate::PlanInfo;
