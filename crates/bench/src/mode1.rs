@@ -30,7 +30,6 @@
 //! the drive ends.
 
 use crate::llm_spec::LlmSpec;
-use crate::record::LlmUsage;
 use crate::runner::Drive;
 use point_llm_client::paradigms::PlannerConfig as ModeConfig;
 use point_planners::{
@@ -241,17 +240,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         .iter()
         .map(|b| b.name().to_string())
         .collect();
-    d.record_llm(
-        predicted,
-        r.fallback,
-        LlmUsage {
-            calls: (r.calls.len() as u32).max(1),
-            prompt_tokens: u64::from(r.usage.prompt_tokens),
-            completion_tokens: u64::from(r.usage.completion_tokens),
-            sim_latency_s: latency,
-        },
-        r.latency_ms as f64,
-    );
+    d.record_paradigm(predicted, &r, latency);
     let mut policy = Mode1Policy::new(PlannerConfig::default(), plan, latency);
     while d.lp.tick(d.sim, &mut policy).is_some() {}
     d.trace.steps_entered = (0..policy.changes_done())

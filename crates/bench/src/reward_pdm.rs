@@ -25,7 +25,6 @@
 //! order manoeuvres (no overtake): those are the paradigm's limits.
 
 use crate::llm_spec::LlmSpec;
-use crate::record::LlmUsage;
 use crate::runner::Drive;
 use point_llm_client::paradigms::RewardTerms;
 use point_planners::baselines::pdm_closed::ScoreModifiers;
@@ -91,17 +90,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         .iter()
         .map(|b| b.name().to_string())
         .collect();
-    d.record_llm(
-        predicted,
-        r.fallback,
-        LlmUsage {
-            calls: (r.calls.len() as u32).max(1),
-            prompt_tokens: u64::from(r.usage.prompt_tokens),
-            completion_tokens: u64::from(r.usage.completion_tokens),
-            sim_latency_s: latency,
-        },
-        r.latency_ms as f64,
-    );
+    d.record_paradigm(predicted, &r, latency);
     let mut pdm = PdmClosed::new(PdmConfig::default());
     let mut pending = Some(mods);
     let mut ticks = 0u32;

@@ -604,6 +604,23 @@ impl Drive<'_> {
         self.rec.timing.llm_wall_ms = llm_wall_ms;
     }
 
+    /// [`Drive::record_llm`] for a method that made one paradigm call
+    /// (`mode1`, `diffusion-es-style`), answered after `latency` seconds.
+    pub fn record_paradigm<T>(
+        &mut self,
+        predicted: Vec<String>,
+        r: &point_llm_client::paradigms::ParadigmRecord<T>,
+        latency: f64,
+    ) {
+        let usage = LlmUsage {
+            calls: (r.calls.len() as u32).max(1),
+            prompt_tokens: u64::from(r.usage.prompt_tokens),
+            completion_tokens: u64::from(r.usage.completion_tokens),
+            sim_latency_s: latency,
+        };
+        self.record_llm(predicted, r.fallback, usage, r.latency_ms as f64);
+    }
+
     /// The scene graph of the first tick: what an interpreter or paradigm
     /// is shown when the instruction arrives.
     pub fn first_scene(&self) -> point_sim::SceneGraph {
