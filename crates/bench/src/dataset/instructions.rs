@@ -44,11 +44,39 @@ pub enum Need {
     LeftLaneExists,
     /// A lane to the ego's right.
     RightLaneExists,
+    /// A bus ahead in the ego lane.
+    BusLeader,
+    /// A stopped or broken-down vehicle ahead in the ego lane.
+    StoppedVehicle,
+    /// A vehicle cuts in ahead of the ego from a neighbour lane early in the run.
+    CutIn,
+    /// The vehicle ahead brakes hard early in the run.
+    HardBrakingLeader,
+    /// The ego lane ends ahead (a lane drop or the end of an on-ramp).
+    LaneDrop,
+    /// A vehicle merges into the ego lane from an ending lane.
+    MergingVehicle,
+    /// A stop-and-go wave ahead in the ego lane.
+    StopAndGo,
+    /// A vehicle alongside-behind in the neighbour lane on the side of the first lane change.
+    BlindSpot,
+    /// A vehicle following the ego very closely.
+    Tailgater,
+    /// A slow truck in the lane of the first lane change.
+    SlowTruckTargetLane,
+    /// The ego starts in the rightmost lane.
+    InRightmostLane,
+    /// The ego starts in the leftmost lane.
+    InLeftmostLane,
+    /// The ego starts in neither edge lane.
+    InMiddleLane,
+    /// The lane to the ego's right is the rightmost lane ("the slow lane" is one change away).
+    RightLaneIsRightmost,
 }
 
 impl Need {
     /// Every need, in the README's order.
-    pub const ALL: [Need; 8] = [
+    pub const ALL: [Need; 22] = [
         Need::SlowLeader,
         Need::TruckLeader,
         Need::TruckAdjacent,
@@ -57,6 +85,20 @@ impl Need {
         Need::Poi,
         Need::LeftLaneExists,
         Need::RightLaneExists,
+        Need::BusLeader,
+        Need::StoppedVehicle,
+        Need::CutIn,
+        Need::HardBrakingLeader,
+        Need::LaneDrop,
+        Need::MergingVehicle,
+        Need::StopAndGo,
+        Need::BlindSpot,
+        Need::Tailgater,
+        Need::SlowTruckTargetLane,
+        Need::InRightmostLane,
+        Need::InLeftmostLane,
+        Need::InMiddleLane,
+        Need::RightLaneIsRightmost,
     ];
 
     /// The snake_case name used in the files.
@@ -70,6 +112,20 @@ impl Need {
             Need::Poi => "poi",
             Need::LeftLaneExists => "left_lane_exists",
             Need::RightLaneExists => "right_lane_exists",
+            Need::BusLeader => "bus_leader",
+            Need::StoppedVehicle => "stopped_vehicle",
+            Need::CutIn => "cut_in",
+            Need::HardBrakingLeader => "hard_braking_leader",
+            Need::LaneDrop => "lane_drop",
+            Need::MergingVehicle => "merging_vehicle",
+            Need::StopAndGo => "stop_and_go",
+            Need::BlindSpot => "blind_spot",
+            Need::Tailgater => "tailgater",
+            Need::SlowTruckTargetLane => "slow_truck_target_lane",
+            Need::InRightmostLane => "in_rightmost_lane",
+            Need::InLeftmostLane => "in_leftmost_lane",
+            Need::InMiddleLane => "in_middle_lane",
+            Need::RightLaneIsRightmost => "right_lane_is_rightmost",
         }
     }
 }
@@ -104,6 +160,47 @@ impl Register {
             Register::NonNative => "non_native",
         }
     }
+}
+
+/// Which half of the instructions a line belongs to. `tune` lines (about
+/// 30 %) may inform rules, prompts, few-shots, docs and any choice made while
+/// developing; `test` lines are held out and only ever evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InstructionSplit {
+    /// Development lines.
+    Tune,
+    /// Held-out lines.
+    Test,
+}
+
+impl InstructionSplit {
+    /// The snake_case name used in the files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InstructionSplit::Tune => "tune",
+            InstructionSplit::Test => "test",
+        }
+    }
+}
+
+/// Seed of the tune/test split.
+pub const SPLIT_SEED: u64 = 0x73_706c_6974;
+/// Percentage of instructions in `tune`.
+pub const TUNE_PERCENT: u64 = 30;
+
+/// The split of instruction `id` (`I0042`), fixed once by its number:
+/// `tune` iff `splitmix64(SPLIT_SEED ^ n) % 100 < TUNE_PERCENT`. `None` when
+/// the id is not `I` followed by a number.
+pub fn split_of(id: &str) -> Option<InstructionSplit> {
+    let n: u64 = id.strip_prefix('I')?.parse().ok()?;
+    Some(
+        if super::generator::splitmix64(SPLIT_SEED ^ n) % 100 < TUNE_PERCENT {
+            InstructionSplit::Tune
+        } else {
+            InstructionSplit::Test
+        },
+    )
 }
 
 /// The parameters of an instruction.

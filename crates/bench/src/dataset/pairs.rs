@@ -205,6 +205,13 @@ pub struct Pair {
     pub behaviours: Vec<Behaviour>,
     /// Tags.
     pub tags: PairTags,
+    /// The agent id of the vehicle to overtake, for pairs with an overtake.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overtake_agent: Option<u32>,
+    /// The time budget of the pair (s), from the evaluator's formula applied
+    /// to the neutral driver's completion time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_budget_s: Option<f64>,
 }
 
 /// A context the builder can pair instructions with.
@@ -416,6 +423,8 @@ pub fn build_pairs(
                     intent_class: intent_class(&ins.intents),
                     road: ctx.road.clone(),
                 },
+                overtake_agent: None,
+                time_budget_s: None,
             }
         })
         .collect())

@@ -183,6 +183,21 @@ impl StartFacts {
                 Some(Direction::Right) => self.dense_right,
                 None => self.dense_left || self.dense_right,
             },
+            Need::InRightmostLane => self.lane == 0,
+            Need::InLeftmostLane => self.lane + 1 == self.lane_count,
+            Need::InMiddleLane => self.lane > 0 && self.lane + 1 < self.lane_count,
+            Need::RightLaneIsRightmost => self.lane == 1,
+            // The v3 scene families; detected once the generator builds them.
+            Need::BusLeader
+            | Need::StoppedVehicle
+            | Need::CutIn
+            | Need::HardBrakingLeader
+            | Need::LaneDrop
+            | Need::MergingVehicle
+            | Need::StopAndGo
+            | Need::BlindSpot
+            | Need::Tailgater
+            | Need::SlowTruckTargetLane => false,
         }
     }
 
