@@ -2,6 +2,7 @@
 # Context: 2 lanes, ego in lane 1 (left), limit 30 m/s.
 schedule version 1
 behaviours [change_right]
+intents [change_right]
 rationale "Keep lane with a longer headway until the right lane has a safe gap, then change right."
 
 step merge_right {

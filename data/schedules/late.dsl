@@ -3,6 +3,7 @@
 # Context: 2 lanes, ego in lane 0, limit 30 m/s, ego at 20 m/s.
 schedule version 1
 behaviours [accelerate, keep_lane]
+intents [accelerate, keep_lane]
 rationale "The passenger is late: drive at the limit, and pass on the left only if a slower leader blocks us."
 
 step hurry {

@@ -3,6 +3,7 @@
 # Context: 2 lanes, ego in lane 1 (left), limit 30 m/s, ego at 22 m/s.
 schedule version 1
 behaviours [change_right, keep_lane]
+intents [change_right, keep_lane]
 rationale "A faster car is closing in from behind: make room on the right and let it pass."
 
 step make_room {

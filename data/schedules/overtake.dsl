@@ -2,6 +2,7 @@
 # Context: 2 lanes, ego in lane 0 (rightmost), limit 30 m/s, ego at 20 m/s.
 schedule version 1
 behaviours [change_left, accelerate, change_right]
+intents [overtake]
 rationale "Overtake the slow vehicle ahead on the left, then return to the right lane."
 
 step go_left {

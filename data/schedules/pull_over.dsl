@@ -2,6 +2,7 @@
 # Context: 3 lanes, ego in lane 2 (leftmost), limit 20 m/s, POI "pharmacy" in lane 0.
 schedule version 1
 behaviours [change_right, decelerate]
+intents [pull_over(place = "pharmacy")]
 rationale "Move to the rightmost lane and stop beside the pharmacy."
 
 step to_right {

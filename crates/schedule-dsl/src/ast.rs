@@ -29,6 +29,12 @@ pub struct Schedule {
     /// reached from the first one by `next` must run these planners in this
     /// order.
     pub behaviours: Vec<Behaviour>,
+    /// What the schedule understood the passenger to want: the intent
+    /// sequence with its parameters (the side is the intent's; a named
+    /// place; a target speed). Intent recognition is scored on it. Empty
+    /// when the schedule does not say (hand-written schedules).
+    #[serde(default)]
+    pub intents: Vec<crate::intent::IntentSpec>,
     /// The steps; execution starts at the first.
     pub steps: Vec<Step>,
     /// Global guards, checked every tick while a step runs.

@@ -7,6 +7,7 @@
 
 use crate::ast::*;
 use crate::context::Context;
+use crate::intent::{Intent, IntentSpec, RoadContext, expand};
 
 /// Default speed limit when the context has none (m/s).
 pub const DEFAULT_SPEED_LIMIT: f64 = 30.0;
@@ -84,6 +85,7 @@ pub fn compile(behaviours: &[Behaviour], ctx: &Context) -> Schedule {
     Schedule {
         version: VERSION,
         behaviours,
+        intents: Vec::new(),
         steps,
         guards: Vec::new(),
         rationale: format!("Default schedule for: {}.", names.join(", ")),
@@ -255,4 +257,127 @@ pub fn is_legal(behaviours: &[Behaviour], ctx: &Context) -> bool {
         lane = next as usize;
     }
     true
+}
+
+/// Speed below which a compiled stop counts the ego as stopped (m/s).
+pub const STOPPED: f64 = 0.3;
+/// How close to a stated target speed a compiled speed step ends (m/s).
+pub const TARGET_TOLERANCE: f64 = 0.5;
+
+/// Compiles a stated intent sequence into a schedule: the intents are
+/// expanded by the one label rule ([`crate::intent::expand`]), the
+/// behaviours compiled by [`compile`], and the steps given the intents'
+/// parameters: `stop` and `pull_over` end in a decelerate-to-0 step (at the
+/// named place when the context knows it), and a stated target speed sets
+/// the target of its `accelerate`, `decelerate` or `keep_lane` step (capped
+/// at the speed limit). The schedule states `intents` as given.
+pub fn compile_intents(
+    intents: &[IntentSpec],
+    ctx: &Context,
+) -> Result<Schedule, crate::intent::LabelError> {
+    use crate::intent::{LabelError, Role};
+    let road = RoadContext::of(ctx).ok_or(LabelError::UnknownRoad)?;
+    let classes: Vec<Intent> = intents.iter().map(|i| i.intent).collect();
+    let label = expand(&classes, road)?;
+    let behaviours: Vec<Behaviour> = label.iter().map(|s| s.behaviour).collect();
+    let mut schedule = compile(&behaviours, ctx);
+    let limit = ctx
+        .speed_limit
+        .unwrap_or(DEFAULT_SPEED_LIMIT)
+        .clamp(1.0, 70.0);
+    let horizon = ctx.horizon.unwrap_or(DEFAULT_HORIZON).max(0.2);
+    for (i, (step, ls)) in schedule.steps.iter_mut().zip(&label).enumerate() {
+        let known_speed = if i == 0 { ctx.ego_speed } else { None };
+        let spec = &intents[ls.intent];
+        match ls.role {
+            Role::Stop | Role::KerbStop => {
+                let place = spec
+                    .place
+                    .as_deref()
+                    .filter(|name| ctx.poi(name).is_some())
+                    .map(str::to_owned);
+                make_stop(step, place, known_speed, limit, horizon);
+            }
+            Role::Speed | Role::Keep => {
+                if let Some(target) = spec.target_speed_mps.filter(|v| v.is_finite()) {
+                    set_target(step, target.clamp(0.0, limit), known_speed, limit, horizon);
+                }
+            }
+            Role::Change
+            | Role::ToKerb
+            | Role::OvertakeOut
+            | Role::OvertakePass
+            | Role::OvertakeBack => {}
+        }
+    }
+    let names: Vec<&str> = classes.iter().map(|i| i.name()).collect();
+    schedule.rationale = format!("Compiled for the intents: {}.", names.join(", "));
+    schedule.intents = intents.to_vec();
+    Ok(schedule)
+}
+
+fn speed_cmp(cmp: CmpOp, value: f64) -> Predicate {
+    Predicate::compare(Quantity::Speed, cmp, q(value, Unit::MPerS))
+}
+
+/// Turns a compiled decelerate step into a stop, at `place` if given.
+fn make_stop(
+    step: &mut Step,
+    place: Option<String>,
+    known_speed: Option<f64>,
+    limit: f64,
+    horizon: f64,
+) {
+    let reference = known_speed.unwrap_or(limit).min(limit);
+    let after = if place.is_some() {
+        horizon
+    } else {
+        (reference / DECEL + 5.0).min(horizon)
+    };
+    step.plan = PlannerCall::Decelerate {
+        target_speed: 0.0,
+        decel: DECEL,
+        stop_at: place,
+    };
+    step.done = match known_speed {
+        Some(v) if v <= STOPPED => done_status(),
+        _ => Predicate::any(vec![done_status(), speed_cmp(CmpOp::Le, STOPPED)]),
+    };
+    step.debounce = Some((0.5 * after).min(1.0));
+    step.timeout.after = after;
+}
+
+/// Gives a compiled accelerate, decelerate or keep-lane step the target speed `target`.
+fn set_target(step: &mut Step, target: f64, known_speed: Option<f64>, limit: f64, horizon: f64) {
+    match &mut step.plan {
+        PlannerCall::KeepLane { target_speed, .. } => *target_speed = Some(target),
+        PlannerCall::Accelerate {
+            target_speed,
+            accel,
+        } => {
+            *target_speed = target;
+            let reached = (target - TARGET_TOLERANCE).max(0.0);
+            step.done = match known_speed {
+                Some(v) if v >= reached => done_status(),
+                _ => Predicate::any(vec![done_status(), speed_cmp(CmpOp::Ge, reached)]),
+            };
+            let dv = target - known_speed.unwrap_or(0.0);
+            step.timeout.after = (dv.max(0.0) / *accel + 3.0).max(3.0).min(horizon);
+        }
+        PlannerCall::Decelerate {
+            target_speed,
+            decel,
+            ..
+        } => {
+            *target_speed = target;
+            let reached = target + TARGET_TOLERANCE;
+            step.done = match known_speed {
+                Some(v) if v <= reached => done_status(),
+                _ => Predicate::any(vec![done_status(), speed_cmp(CmpOp::Le, reached)]),
+            };
+            let dv = known_speed.unwrap_or(limit) - target;
+            step.timeout.after = (dv.max(0.0) / *decel + 3.0).max(3.0).min(horizon);
+        }
+        PlannerCall::ChangeLeft { .. } | PlannerCall::ChangeRight { .. } => {}
+    }
 }

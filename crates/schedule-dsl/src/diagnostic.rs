@@ -75,11 +75,14 @@ pub enum Code {
     /// W403: a predicate that cannot become true under the planner that
     /// runs while it is checked.
     ImpossiblePredicate,
+    /// E404: the stated intents do not expand to the declared behaviours
+    /// in this context, or a stated intent parameter is invalid.
+    IntentMismatch,
 }
 
 impl Code {
     /// Every code, in order.
-    pub const ALL: [Code; 25] = [
+    pub const ALL: [Code; 26] = [
         Code::Syntax,
         Code::Json,
         Code::Version,
@@ -105,6 +108,7 @@ impl Code {
         Code::BehaviourMismatch,
         Code::ConstantPredicate,
         Code::ImpossiblePredicate,
+        Code::IntentMismatch,
     ];
 
     /// The stable string form.
@@ -135,6 +139,7 @@ impl Code {
             Code::BehaviourMismatch => "E401",
             Code::ConstantPredicate => "W402",
             Code::ImpossiblePredicate => "W403",
+            Code::IntentMismatch => "E404",
         }
     }
 
@@ -166,6 +171,7 @@ impl Code {
             Code::BehaviourMismatch => "behaviour-mismatch",
             Code::ConstantPredicate => "constant-predicate",
             Code::ImpossiblePredicate => "impossible-predicate",
+            Code::IntentMismatch => "intent-mismatch",
         }
     }
 

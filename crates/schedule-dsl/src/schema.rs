@@ -40,7 +40,7 @@ pub fn json_schema_string() -> String {
 
 /// Property order: discriminators, then the fields of each AST type in
 /// declaration order.
-pub const PROPERTY_ORDER: [&str; 45] = [
+pub const PROPERTY_ORDER: [&str; 49] = [
     "op",
     "q",
     "ref",
@@ -49,6 +49,7 @@ pub const PROPERTY_ORDER: [&str; 45] = [
     "kind",
     "version",
     "behaviours",
+    "intents",
     "steps",
     "guards",
     "rationale",
@@ -86,6 +87,9 @@ pub const PROPERTY_ORDER: [&str; 45] = [
     "vehicle",
     "poi",
     "value",
+    "intent",
+    "place",
+    "target_speed_mps",
 ];
 
 fn rank(key: &str) -> (usize, &str) {

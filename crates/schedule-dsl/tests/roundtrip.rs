@@ -2,6 +2,7 @@
 //! valid identifiers, and JSON serialization round-trips too.
 
 use point_schedule_dsl::ast::*;
+use point_schedule_dsl::intent::{Intent, IntentSpec};
 use point_schedule_dsl::{json, syntax};
 use proptest::prelude::*;
 
@@ -189,21 +190,38 @@ fn guard() -> impl Strategy<Value = Guard> {
     })
 }
 
+fn intent_spec() -> impl Strategy<Value = IntentSpec> {
+    (
+        prop::sample::select(Intent::ALL.to_vec()),
+        prop::option::of(text()),
+        prop::option::of(0.0f64..70.0),
+    )
+        .prop_map(|(intent, place, target_speed_mps)| IntentSpec {
+            intent,
+            place,
+            target_speed_mps,
+        })
+}
+
 fn schedule() -> impl Strategy<Value = Schedule> {
     (
         0u32..4,
         prop::collection::vec(prop::sample::select(Behaviour::ALL.to_vec()), 0..5),
+        prop::collection::vec(intent_spec(), 0..3),
         prop::collection::vec(step(), 0..4),
         prop::collection::vec(guard(), 0..3),
         text(),
     )
-        .prop_map(|(version, behaviours, steps, guards, rationale)| Schedule {
-            version,
-            behaviours,
-            steps,
-            guards,
-            rationale,
-        })
+        .prop_map(
+            |(version, behaviours, intents, steps, guards, rationale)| Schedule {
+                version,
+                behaviours,
+                intents,
+                steps,
+                guards,
+                rationale,
+            },
+        )
 }
 
 fn validator() -> &'static jsonschema::Validator {

@@ -29,6 +29,80 @@ fn names(bs: &[Behaviour]) -> String {
     format!("[{}]", v.join(", "))
 }
 
+/// The stated intents (when there are any) must expand, by the label rule
+/// in this context, to the declared behaviours; a place must be a known
+/// point of interest of a `stop` or `pull_over`, and a target speed a
+/// finite, non-negative speed of an intent that takes one.
+pub(super) fn intents(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
+    use crate::intent::{RoadContext, expand_intents};
+    for (i, spec) in s.intents.iter().enumerate() {
+        if let Some(place) = &spec.place {
+            if !spec.intent.takes_place() {
+                out.push(Diagnostic::new(
+                    Code::IntentMismatch,
+                    format!("/intents/{i}/place"),
+                    format!("`{}` takes no place", spec.intent.name()),
+                    "only `stop` and `pull_over` name a place; set it to null",
+                ));
+            } else if ctx.pois.is_some() && ctx.poi(place).is_none() {
+                out.push(Diagnostic::new(
+                    Code::UnknownPoi,
+                    format!("/intents/{i}/place"),
+                    format!("no point of interest named `{place}` in this scene"),
+                    "use a place the scene description lists, or null",
+                ));
+            }
+        }
+        if let Some(v) = spec.target_speed_mps {
+            if !spec.intent.takes_speed() {
+                out.push(Diagnostic::new(
+                    Code::IntentMismatch,
+                    format!("/intents/{i}/target_speed_mps"),
+                    format!("`{}` takes no target speed", spec.intent.name()),
+                    "only accelerate, decelerate and keep_lane state a target speed; set it to null",
+                ));
+            } else if !(v.is_finite() && v >= 0.0) {
+                out.push(Diagnostic::new(
+                    Code::OutOfRange,
+                    format!("/intents/{i}/target_speed_mps"),
+                    format!("target speed {v} m/s is not a speed"),
+                    "give a finite speed in m/s, at least 0",
+                ));
+            }
+        }
+    }
+    let Some(road) = RoadContext::of(ctx) else {
+        return;
+    };
+    if s.intents.is_empty() {
+        return;
+    }
+    let classes: Vec<_> = s.intents.iter().map(|i| i.intent).collect();
+    match expand_intents(&classes, road) {
+        Err(e) => out.push(Diagnostic::new(
+            Code::IntentMismatch,
+            "/intents",
+            format!("the stated intents cannot be carried out here: {e}"),
+            "state the intents that fit the scene (lanes are counted from the right, 0 = rightmost)",
+        )),
+        Ok(expected) if expected != s.behaviours => out.push(Diagnostic::new(
+            Code::IntentMismatch,
+            "/behaviours",
+            format!(
+                "the intents {} expand to the behaviours {} here, but the schedule declares {}",
+                {
+                    let v: Vec<&str> = classes.iter().map(|i| i.name()).collect();
+                    format!("[{}]", v.join(", "))
+                },
+                names(&expected),
+                names(&s.behaviours)
+            ),
+            "declare the behaviours the intents expand to (pull_over = one change_right per lane to the rightmost, then decelerate; overtake = change_left, accelerate, change_right)",
+        )),
+        Ok(_) => {}
+    }
+}
+
 pub(super) fn behaviours(s: &Schedule, index: &StepIndex<'_>, out: &mut Vec<Diagnostic>) {
     if s.steps.is_empty() {
         return;

@@ -24,6 +24,7 @@ pub fn check(schedule: &Schedule, ctx: &Context) -> Vec<Diagnostic> {
     let flow = lanes::Flow::compute(schedule, ctx, &index);
     scene::check(schedule, ctx, flow.as_ref(), &mut out);
     consistency::behaviours(schedule, &index, &mut out);
+    consistency::intents(schedule, ctx, &mut out);
     // Predicate warnings only make sense on a structurally sound schedule.
     if !has_errors(&out) {
         consistency::predicates(schedule, ctx, flow.as_ref(), &mut out);

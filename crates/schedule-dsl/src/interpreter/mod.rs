@@ -65,6 +65,7 @@ impl ScheduleRunner {
         let empty = crate::ast::Schedule {
             version: crate::ast::VERSION,
             behaviours: Vec::new(),
+            intents: Vec::new(),
             steps: Vec::new(),
             guards: Vec::new(),
             rationale: "fallback: lane keeping".into(),

@@ -5,6 +5,7 @@
 use super::lexer::{Tok, Token, lex};
 use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic, Span, SpanMap};
+use crate::intent::{Intent, IntentSpec};
 
 /// The parser's own recursion limit for predicates and quantities, well
 /// above the checker's [`MAX_PREDICATE_DEPTH`]: deeper input is rejected
@@ -228,6 +229,25 @@ impl Parser {
             }
             Ok(out)
         })?;
+        let intents = if self.eat_kw("intents") {
+            self.node("intents", |p| {
+                p.expect(Tok::LBracket)?;
+                let mut out = Vec::new();
+                if !p.eat(&Tok::RBracket) {
+                    loop {
+                        let i = out.len();
+                        out.push(p.node(&i.to_string(), |p| p.intent())?);
+                        if p.eat(&Tok::RBracket) {
+                            break;
+                        }
+                        p.expect(Tok::Comma)?;
+                    }
+                }
+                Ok(out)
+            })?
+        } else {
+            Vec::new()
+        };
         let rationale = if self.eat_kw("rationale") {
             self.node("rationale", |p| p.string("the rationale string"))?
         } else {
@@ -254,6 +274,7 @@ impl Parser {
         Ok(Schedule {
             version,
             behaviours,
+            intents,
             steps,
             guards,
             rationale,
@@ -271,6 +292,68 @@ impl Parser {
                 &format!("behaviours are {PLANNERS}"),
             )
         })
+    }
+
+    /// One stated intent: `pull_over(place = "pharmacy")`,
+    /// `decelerate(target_speed = 13.9 m/s)`, or a bare `change_left`.
+    fn intent(&mut self) -> PResult<IntentSpec> {
+        let t = self.peek().clone();
+        let name = self.ident("an intent")?;
+        let Some(intent) = Intent::from_name(&name) else {
+            let all: Vec<&str> = Intent::ALL.iter().map(|i| i.name()).collect();
+            return Err(self.err_at(
+                Code::Syntax,
+                t.span,
+                format!("unknown intent `{name}`"),
+                &format!("intents are {}", all.join(", ")),
+            ));
+        };
+        let mut spec = IntentSpec::plain(intent);
+        if !self.eat(&Tok::LParen) {
+            return Ok(spec);
+        }
+        if self.eat(&Tok::RParen) {
+            return Ok(spec);
+        }
+        loop {
+            let t = self.peek().clone();
+            let param = self.ident("an intent parameter")?;
+            let twice = match param.as_str() {
+                "place" => spec.place.is_some(),
+                "target_speed" => spec.target_speed_mps.is_some(),
+                _ => {
+                    return Err(self.err_at(
+                        Code::Syntax,
+                        t.span,
+                        format!("intent `{name}` has no parameter `{param}`"),
+                        "intent parameters are place and target_speed",
+                    ));
+                }
+            };
+            if twice {
+                return Err(self.err_at(
+                    Code::Syntax,
+                    t.span,
+                    format!("parameter `{param}` is given twice"),
+                    "",
+                ));
+            }
+            self.expect(Tok::Eq)?;
+            if param == "place" {
+                spec.place = Some(self.node("place", |p| {
+                    p.string("the name of a point of interest, in quotes")
+                })?);
+            } else {
+                spec.target_speed_mps = Some(self.node("target_speed_mps", |p| {
+                    p.measure(Unit::MPerS, "`target_speed`")
+                })?);
+            }
+            if self.eat(&Tok::RParen) {
+                break;
+            }
+            self.expect(Tok::Comma)?;
+        }
+        Ok(spec)
     }
 
     fn duplicate(&self, clause: &str, span: Span) -> Diagnostic {

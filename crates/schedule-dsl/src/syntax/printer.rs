@@ -10,6 +10,10 @@ pub fn print(s: &Schedule) -> String {
     let _ = writeln!(out, "schedule version {}", s.version);
     let bs: Vec<&str> = s.behaviours.iter().map(|b| b.name()).collect();
     let _ = writeln!(out, "behaviours [{}]", bs.join(", "));
+    if !s.intents.is_empty() {
+        let is: Vec<String> = s.intents.iter().map(intent).collect();
+        let _ = writeln!(out, "intents [{}]", is.join(", "));
+    }
     let _ = writeln!(out, "rationale {}", quote(&s.rationale));
     for step in &s.steps {
         out.push('\n');
@@ -31,6 +35,21 @@ pub fn print(s: &Schedule) -> String {
         out.push_str("}\n");
     }
     out
+}
+
+fn intent(spec: &crate::intent::IntentSpec) -> String {
+    let mut args = Vec::new();
+    if let Some(place) = &spec.place {
+        args.push(format!("place = {}", quote(place)));
+    }
+    if let Some(v) = spec.target_speed_mps {
+        args.push(format!("target_speed = {} m/s", num(v)));
+    }
+    if args.is_empty() {
+        spec.intent.name().to_string()
+    } else {
+        format!("{}({})", spec.intent.name(), args.join(", "))
+    }
 }
 
 fn print_step(out: &mut String, step: &Step) {
