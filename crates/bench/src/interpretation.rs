@@ -8,11 +8,12 @@
 //! schedule that still fails the check here (it cannot, unless the
 //! interpreter's context differed) falls back the same way.
 
-use crate::dataset::Pair;
-use crate::llm_spec::{Backends, LlmSpec};
+use crate::llm_spec::{Backends, LlmSpec, SealedLabel};
 use point_llm_client::pipeline::InterpretationRecord;
+use point_schedule_dsl::Behaviour;
 use point_schedule_dsl::Context;
 use point_schedule_dsl::checker::CheckedSchedule;
+use point_schedule_dsl::intent::IntentSpec;
 use point_sim::SceneGraph;
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +21,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Interpretation {
     /// The predicted behaviour sequence.
-    pub behaviours: Vec<String>,
+    pub behaviours: Vec<Behaviour>,
+    /// The intents the schedule states it understood (none after a
+    /// fallback: lane keeping is not an interpretation).
+    pub intents: Vec<IntentSpec>,
     /// The schedule, as run (JSON).
     pub schedule: Option<serde_json::Value>,
     /// Findings (JSON): warnings of an accepted schedule, or what caused
@@ -35,25 +39,23 @@ pub struct Interpretation {
     pub record: InterpretationRecord,
 }
 
-/// Interprets `pair`'s instruction in the first tick's scene with `llm`;
-/// `with_context = false` is the "w.o. Context" ablation.
+/// Interprets `instruction` in the first tick's scene with `llm` (the
+/// oracle opens `label`); `with_context = false` is the "w.o. Context"
+/// ablation.
 pub fn interpret(
-    pair: &Pair,
+    instruction: &str,
+    label: &SealedLabel,
     llm: &LlmSpec,
     backends: &Backends,
     scene: &SceneGraph,
     ctx: &Context,
     with_context: bool,
 ) -> (Option<CheckedSchedule>, Interpretation) {
-    let interpreter = backends.interpreter(llm, pair);
+    let interpreter = backends.interpreter(llm, instruction, label);
     let record =
-        backends.block_on(interpreter.interpret(&pair.instruction, Some(scene), ctx, with_context));
+        backends.block_on(interpreter.interpret(instruction, Some(scene), ctx, with_context));
     let calls = (record.calls.len() as u32).max(1);
-    let behaviours: Vec<String> = record
-        .behaviours
-        .iter()
-        .map(|b| b.name().to_string())
-        .collect();
+    let behaviours = record.behaviours.clone();
     let schedule = serde_json::to_value(&record.schedule).ok();
     let diagnostics = record
         .diagnostics
@@ -68,10 +70,16 @@ pub fn interpret(
             Err(_) => (None, true),
         }
     };
+    let intents = if fallback {
+        Vec::new()
+    } else {
+        record.schedule.intents.clone()
+    };
     (
         checked,
         Interpretation {
             behaviours,
+            intents,
             schedule,
             diagnostics,
             fallback,

@@ -12,6 +12,7 @@ pub mod method;
 pub mod mode1;
 pub mod mode2;
 pub mod realization;
+pub mod recognition;
 pub mod record;
 pub mod report;
 pub mod reward_pdm;

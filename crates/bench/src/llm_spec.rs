@@ -513,13 +513,18 @@ impl Backends {
             .map_or_else(|| "-".to_string(), |b| b.describe().model)
     }
 
-    /// The schedule interpreter `spec` stands for, for `pair` (the oracle
-    /// knows the pair's label).
-    pub fn interpreter(&self, spec: &LlmSpec, pair: &Pair) -> Box<dyn Interpreter> {
+    /// The schedule interpreter `spec` stands for, for one pair: the oracle
+    /// opens the pair's sealed label, every other backend ignores it.
+    pub fn interpreter(
+        &self,
+        spec: &LlmSpec,
+        instruction: &str,
+        label: &SealedLabel,
+    ) -> Box<dyn Interpreter> {
         match spec {
             LlmSpec::Oracle => Box::new(OracleInterpreter::from_labels([(
-                pair.instruction.clone(),
-                label_of(pair),
+                instruction.to_string(),
+                label.0.clone(),
             )])),
             LlmSpec::Rules => Box::new(RulesInterpreter),
             _ => self.llm_interpreter(spec),
@@ -540,12 +545,12 @@ impl Backends {
     }
 
     /// The Mode I / Mode II / reward-term paradigms `spec` stands for, for
-    /// `pair`. LLM paradigms carry a diagnostic after transport failures (as
+    /// one pair (the oracle opens its sealed label). LLM paradigms carry a diagnostic after transport failures (as
     /// [`Backends::llm_interpreter`]); a spec that was not set up falls back
     /// on every call with a diagnostic saying so.
-    pub fn paradigm(&self, spec: &LlmSpec, pair: &Pair) -> Box<dyn Paradigm> {
+    pub fn paradigm(&self, spec: &LlmSpec, label: &SealedLabel) -> Box<dyn Paradigm> {
         match spec {
-            LlmSpec::Oracle => Box::new(OracleParadigms::new(label_of(pair))),
+            LlmSpec::Oracle => Box::new(OracleParadigms::new(label.0.clone())),
             LlmSpec::Rules => Box::new(RulesParadigms),
             _ => match self.llms.get(spec) {
                 Some(b) => {
@@ -771,12 +776,22 @@ impl Paradigm for NotSetUp {
     }
 }
 
-/// The pair's label in the LLM client's vocabulary.
-pub fn label_of(pair: &Pair) -> Label {
-    Label {
-        intents: pair.intents.clone(),
-        target_speed_mps: pair.params.target_speed_mps,
-        poi: pair.params.poi.clone(),
+/// A pair's label, sealed: a method's driver holds it only to hand it to
+/// [`Backends::interpreter`] and [`Backends::paradigm`], where the oracle
+/// backend opens it. Its field is private to this module, so no method can
+/// read the label it is being scored against.
+#[derive(Debug, Clone)]
+pub struct SealedLabel(Label);
+
+impl SealedLabel {
+    /// Seals `pair`'s label (the runner does this; methods only get the
+    /// [`crate::dataset::PairView`]).
+    pub fn of(pair: &Pair) -> SealedLabel {
+        SealedLabel(Label {
+            intents: pair.intents.clone(),
+            target_speed_mps: pair.params.target_speed_mps,
+            poi: pair.params.poi.clone(),
+        })
     }
 }
 

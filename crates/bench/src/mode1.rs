@@ -221,10 +221,10 @@ impl EgoPlanner for Mode1Policy {
 pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
     let scene0 = d.first_scene();
-    let paradigm = d.backends.paradigm(&llm, d.pair);
+    let paradigm = d.backends.paradigm(&llm, d.label);
     let r = d
         .backends
-        .block_on(paradigm.configure(&d.pair.instruction, &scene0));
+        .block_on(paradigm.configure(&d.view.instruction, &scene0));
     let ctx = Context::from_scenario(d.scenario, d.map);
     let stop_at = r
         .output
@@ -232,15 +232,11 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         .as_deref()
         .and_then(|name| ctx.poi(name))
         .and_then(|p| p.world);
-    let ego_lane = scene0.lane_index().unwrap_or(d.pair.ego_lane);
+    let ego_lane = scene0.lane_index().unwrap_or(d.view.ego_lane);
     let plan = Mode1Plan::new(&r.output, ego_lane, scene0.ego.speed, stop_at);
     let latency = d.applied_latency(&r.calls);
-    let predicted: Vec<String> = plan
-        .behaviours()
-        .iter()
-        .map(|b| b.name().to_string())
-        .collect();
-    d.record_paradigm(predicted, &r, latency);
+    let intents = crate::recognition::intents_of_config(&r.output, ego_lane, scene0.ego.speed);
+    d.record_paradigm(plan.behaviours(), intents, &r, latency);
     let mut policy = Mode1Policy::new(PlannerConfig::default(), plan, latency);
     while d.lp.tick(d.sim, &mut policy).is_some() {}
     d.trace.steps_entered = (0..policy.changes_done())

@@ -344,7 +344,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
     let with_instruction = d.method == Method::DiluPlusPlus;
     let expert_route = !with_instruction && matches!(llm, LlmSpec::Oracle | LlmSpec::Rules);
-    let paradigm = (!expert_route).then(|| d.backends.paradigm(&llm, d.pair));
+    let paradigm = (!expert_route).then(|| d.backends.paradigm(&llm, d.label));
     let scenario = d.scenario.clone();
     let map = d.map.clone();
     let vehicle = scenario.ego.vehicle;
@@ -365,7 +365,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
                     (b, d.applied_latency(&[]))
                 }
                 Some(p) => {
-                    let instruction = with_instruction.then_some(d.pair.instruction.as_str());
+                    let instruction = with_instruction.then_some(d.view.instruction.as_str());
                     let r = d.backends.block_on(p.select_behavior(
                         &scene,
                         policy.history(),
@@ -392,13 +392,10 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     } else {
         latencies.iter().sum::<f64>() / latencies.len() as f64
     };
-    let predicted: Vec<String> = policy
-        .executed()
-        .iter()
-        .map(|b| b.name().to_string())
-        .collect();
+    let executed = policy.executed().to_vec();
+    let intents = crate::recognition::intents_of_behaviours(&executed);
     usage.sim_latency_s = mean_latency;
-    d.record_llm(predicted, fallback, usage, wall_ms);
+    d.record_llm(executed, Some(intents), fallback, usage, wall_ms);
     d.trace.steps_entered = policy
         .history()
         .iter()

@@ -63,6 +63,8 @@ pub struct Thresholds {
     pub stop_hold: f64,
     /// How long keep-lane must last (s).
     pub keep_lane_hold: f64,
+    /// How close to a stated target speed counts as reached (m/s).
+    pub target_speed_tolerance: f64,
 }
 
 impl Default for Thresholds {
@@ -76,6 +78,7 @@ impl Default for Thresholds {
             stop_speed: 0.3,
             stop_hold: 1.0,
             keep_lane_hold: 5.0,
+            target_speed_tolerance: 1.5,
         }
     }
 }

@@ -99,16 +99,19 @@ pub struct RunRecord {
     /// Empty in records written before it existed.
     #[serde(default)]
     pub latency_model: String,
-    /// Labelled intents.
-    pub intents: Vec<String>,
+    /// Labelled intents, with their parameters.
+    pub intents: Vec<point_schedule_dsl::IntentSpec>,
     /// Traffic density tag.
     pub density: String,
     /// Labelled behaviour sequence.
-    pub label: Vec<String>,
-    /// Predicted behaviour sequence, for methods that predict one.
-    pub predicted: Option<Vec<String>>,
-    /// Predicted matches the label, up to a trailing `keep_lane`
-    /// ([`crate::realization::intent_matches`]), for methods that predict one.
+    pub label: Vec<point_schedule_dsl::Behaviour>,
+    /// Predicted behaviour sequence, for methods that plan one.
+    pub predicted: Option<Vec<point_schedule_dsl::Behaviour>>,
+    /// Predicted intents, by the method's documented mapping
+    /// ([`crate::recognition`]), for methods that predict them.
+    pub predicted_intents: Option<Vec<point_schedule_dsl::IntentSpec>>,
+    /// The predicted intents recognize the labelled ones
+    /// ([`crate::recognition::intents_match`]), for methods that predict them.
     pub intent_correct: Option<bool>,
     /// The interpretation fell back to lane keeping.
     pub fallback: bool,

@@ -198,7 +198,8 @@ fn latency_label(r: &RunRecord) -> String {
 }
 
 fn intent_key(r: &RunRecord) -> String {
-    r.intents.join("+")
+    let names: Vec<&str> = r.intents.iter().map(|i| i.intent.name()).collect();
+    names.join("+")
 }
 
 /// Builds the summary of `records`: Tables 1 and 2 and the breakdowns use
@@ -448,7 +449,7 @@ mod tests {
     use super::*;
 
     fn run(pair: &str, method: &str, steps: u32, wall_ms: f64) -> RunRecord {
-        let line = r#"{"key":"P0001/ours@oracle/0","pair_id":"P0001","instruction_id":"I0001","scenario":"S0031","ego_lane":2,"method":"ours","category":"Mode III (scheduling)","llm":"oracle","model":"-","latency_s":0,"latency_model":"0","intents":["change_left"],"density":"medium","label":["change_left"],"predicted":["change_left"],"intent_correct":true,"fallback":false,"scores":{"no_at_fault_collisions":1,"ttc":1,"drivable":1,"speed_limit":1,"direction":1,"progress":0.92,"making_progress":1,"comfort":1,"score":0.97},"realization":{"completed":1,"total":1,"completion_times":[6.2],"realized":true},"llm_usage":{"calls":1,"prompt_tokens":0,"completion_tokens":0,"sim_latency_s":0},"steps":200,"trace":{"steps_entered":["change_left_1"],"planner_ticks":{},"blocked_ticks":0,"interventions":0,"timeouts":0,"guard_interrupts":0,"outcome":"finished"},"metrics":{},"error":null,"timing":{"wall_ms":74.8,"llm_wall_ms":0}}"#;
+        let line = r#"{"key":"P0001/ours@oracle/0","pair_id":"P0001","instruction_id":"I0001","scenario":"S0031","ego_lane":2,"method":"ours","category":"Mode III (scheduling)","llm":"oracle","model":"-","latency_s":0,"latency_model":"0","intents":[{"intent":"change_left","place":null,"target_speed_mps":null}],"density":"medium","label":["change_left"],"predicted":["change_left"],"intent_correct":true,"fallback":false,"scores":{"no_at_fault_collisions":1,"ttc":1,"drivable":1,"speed_limit":1,"direction":1,"progress":0.92,"making_progress":1,"comfort":1,"score":0.97},"realization":{"completed":1,"total":1,"completion_times":[6.2],"realized":true},"llm_usage":{"calls":1,"prompt_tokens":0,"completion_tokens":0,"sim_latency_s":0},"steps":200,"trace":{"steps_entered":["change_left_1"],"planner_ticks":{},"blocked_ticks":0,"interventions":0,"timeouts":0,"guard_interrupts":0,"outcome":"finished"},"metrics":{},"error":null,"timing":{"wall_ms":74.8,"llm_wall_ms":0}}"#;
         let mut r: RunRecord = serde_json::from_str(line).unwrap();
         r.pair_id = pair.into();
         r.method = method.into();

@@ -79,18 +79,16 @@ pub fn implied_behaviours(m: &ScoreModifiers, scene: &SceneGraph) -> Vec<Behavio
 pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
     let scene0 = d.first_scene();
-    let paradigm = d.backends.paradigm(&llm, d.pair);
+    let paradigm = d.backends.paradigm(&llm, d.label);
     let r = d
         .backends
-        .block_on(paradigm.reward_terms(&d.pair.instruction, &scene0));
+        .block_on(paradigm.reward_terms(&d.view.instruction, &scene0));
     let ctx = Context::from_scenario(d.scenario, d.map);
     let mods = modifiers(&r.output, &scene0, &ctx);
     let latency = d.applied_latency(&r.calls);
-    let predicted: Vec<String> = implied_behaviours(&mods, &scene0)
-        .iter()
-        .map(|b| b.name().to_string())
-        .collect();
-    d.record_paradigm(predicted, &r, latency);
+    let ego_lane = scene0.lane_index().unwrap_or(d.view.ego_lane);
+    let intents = crate::recognition::intents_of_reward(&r.output, ego_lane, scene0.ego.speed);
+    d.record_paradigm(implied_behaviours(&mods, &scene0), intents, &r, latency);
     let mut pdm = PdmClosed::new(PdmConfig::default());
     let mut pending = Some(mods);
     let mut ticks = 0u32;

@@ -8,9 +8,9 @@
 //! inputs; no wall-clock time enters a record except its [`Timing`] block.
 //! Records are identical for any `-j`.
 
-use crate::dataset::{self, Intent, Pair, Split};
+use crate::dataset::{self, Intent, Pair, PairView, Split};
 use crate::latency::Latency;
-use crate::llm_spec::Backends;
+use crate::llm_spec::{Backends, SealedLabel};
 use crate::method::{LlmSpec, Method};
 use crate::realization::{self, Expected, Thresholds};
 use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
@@ -20,6 +20,7 @@ use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed, SinglePlanner}
 use point_planners::closed_loop::ClosedLoop;
 use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStatus};
+use point_schedule_dsl::{Behaviour, IntentSpec};
 use point_sim::metrics::MetricReport;
 use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;
@@ -469,14 +470,12 @@ fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
         // Sampled latencies are known now; `measured` is set by the driver.
         latency_s: job.latency.presampled(seed, &pair.id).unwrap_or(0.0),
         latency_model: job.latency.to_string(),
-        intents: pair.intents.iter().map(|i| i.name().to_string()).collect(),
+        // The label is attached after the method ran ([`attach_label`]).
+        intents: Vec::new(),
         density: pair.tags.density.clone(),
-        label: pair
-            .behaviours
-            .iter()
-            .map(|b| b.name().to_string())
-            .collect(),
+        label: Vec::new(),
         predicted: None,
+        predicted_intents: None,
         intent_correct: None,
         fallback: false,
         scores: Scores::default(),
@@ -496,10 +495,23 @@ fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
 }
 
 fn failed_record(job: &Job, pair: &Pair, seed: u64, error: String) -> RunRecord {
-    RunRecord {
+    let mut rec = RunRecord {
         error: Some(error),
         ..base_record(job, pair, seed)
-    }
+    };
+    attach_label(&mut rec, pair);
+    rec
+}
+
+/// Puts the pair's label into a record once the method has run, and scores
+/// the predicted intents against it ([`crate::recognition::intents_match`]).
+fn attach_label(rec: &mut RunRecord, pair: &Pair) {
+    rec.intents = pair.intent_specs();
+    rec.label = pair.behaviours.clone();
+    rec.intent_correct = rec
+        .predicted_intents
+        .as_ref()
+        .map(|p| crate::recognition::intents_match(p, &rec.intents));
 }
 
 /// The fixed command of the single-planner ablation `kind`: default
@@ -535,14 +547,17 @@ fn scores(m: &MetricReport) -> Scores {
     }
 }
 
-/// What a method's driver gets for one run: the pair, its backend and
-/// latency, the instantiated scenario and map, the simulation and closed
-/// loop to tick, and the record and trace summary to fill in (prediction,
-/// intent, fallback, LLM usage, trace). The runner adds metrics,
-/// realization and timing afterwards.
+/// What a method's driver gets for one run: the label-free view of the
+/// pair, its sealed label (only the oracle backend opens it), its backend
+/// and latency, the instantiated scenario and map, the simulation and
+/// closed loop to tick, and the record and trace summary to fill in
+/// (prediction, fallback, LLM usage, trace). The runner adds the label,
+/// intent recognition, metrics, realization and timing afterwards.
 pub(crate) struct Drive<'a> {
-    /// The pair being run.
-    pub pair: &'a Pair,
+    /// The pair being run, without its label.
+    pub view: &'a PairView,
+    /// The pair's label, sealed: handed to the backends, never read.
+    pub label: &'a SealedLabel,
     /// The method being run.
     pub method: Method,
     /// The interpreter backend, for LLM-based methods.
@@ -577,7 +592,7 @@ impl Drive<'_> {
     /// (see [`crate::latency`]). Drivers record it in `rec.latency_s`.
     pub fn applied_latency(&self, calls: &[point_llm_client::pipeline::CallRecord]) -> f64 {
         match self.latency_model {
-            Latency::Measured => self.latency_model.applied(self.seed, &self.pair.id, calls),
+            Latency::Measured => self.latency_model.applied(self.seed, &self.view.id, calls),
             _ => self.latency,
         }
     }
@@ -585,19 +600,20 @@ impl Drive<'_> {
 
 impl Drive<'_> {
     /// Records what an LLM-based method predicted and what its calls cost,
-    /// the same way for every method: the predicted behaviours and whether
-    /// they match the label ([`crate::realization::intent_matches`]), the
-    /// fallback flag, the usage (its `sim_latency_s` is the applied delay)
-    /// and the calls' wall time.
+    /// the same way for every method: the planned behaviours, the predicted
+    /// intents (scored by the runner afterwards), the fallback flag, the
+    /// usage (its `sim_latency_s` is the applied delay) and the calls' wall
+    /// time.
     pub fn record_llm(
         &mut self,
-        predicted: Vec<String>,
+        predicted: Vec<Behaviour>,
+        intents: Option<Vec<IntentSpec>>,
         fallback: bool,
         usage: LlmUsage,
         llm_wall_ms: f64,
     ) {
-        self.rec.intent_correct = Some(realization::intent_matches(&predicted, &self.rec.label));
         self.rec.predicted = Some(predicted);
+        self.rec.predicted_intents = intents;
         self.rec.fallback = fallback;
         self.rec.latency_s = usage.sim_latency_s;
         self.rec.llm_usage = usage;
@@ -608,7 +624,8 @@ impl Drive<'_> {
     /// (`mode1`, `diffusion-es-style`), answered after `latency` seconds.
     pub fn record_paradigm<T>(
         &mut self,
-        predicted: Vec<String>,
+        predicted: Vec<Behaviour>,
+        intents: Vec<IntentSpec>,
         r: &point_llm_client::paradigms::ParadigmRecord<T>,
         latency: f64,
     ) {
@@ -618,7 +635,13 @@ impl Drive<'_> {
             completion_tokens: u64::from(r.usage.completion_tokens),
             sim_latency_s: latency,
         };
-        self.record_llm(predicted, r.fallback, usage, r.latency_ms as f64);
+        self.record_llm(
+            predicted,
+            Some(intents),
+            r.fallback,
+            usage,
+            r.latency_ms as f64,
+        );
     }
 
     /// The scene graph of the first tick: what an interpreter or paradigm
@@ -633,8 +656,16 @@ impl Drive<'_> {
     }
 }
 
-/// Executes one run. Never panics on bad data: errors end up in the record.
+/// Executes one run and labels its record. Never panics on bad data:
+/// errors end up in the record.
 fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
+    let mut rec = drive_run(job, inputs);
+    attach_label(&mut rec, &inputs.pairs[job.pair]);
+    rec
+}
+
+/// Runs one method on one pair; the record it returns has no label yet.
+fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
     let t0 = Instant::now();
     let pair = &inputs.pairs[job.pair];
     let mut rec = base_record(job, pair, inputs.seed);
@@ -661,8 +692,11 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
         | Method::DiluPlusPlus
         | Method::Mode1
         | Method::DiffusionEs => {
+            let view = pair.view();
+            let label = SealedLabel::of(pair);
             let mut drive = Drive {
-                pair,
+                view: &view,
+                label: &label,
                 method: job.method,
                 llm: job.llm.as_ref(),
                 backends: &inputs.backends,

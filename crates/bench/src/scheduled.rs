@@ -111,8 +111,15 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let llm = d.llm.cloned().unwrap_or(LlmSpec::Oracle);
     let scene0 = d.first_scene();
     let ctx = Context::from_scenario(d.scenario, d.map);
-    let (checked, interp): (_, Interpretation) =
-        interpretation::interpret(d.pair, &llm, d.backends, &scene0, &ctx, d.method.context());
+    let (checked, interp): (_, Interpretation) = interpretation::interpret(
+        &d.view.instruction,
+        d.label,
+        &llm,
+        d.backends,
+        &scene0,
+        &ctx,
+        d.method.context(),
+    );
     let runner = match checked.as_ref() {
         Some(c) => ScheduleRunner::new(c, &ctx),
         None => ScheduleRunner::lane_keeping(),
@@ -123,6 +130,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let latency = d.applied_latency(&interp.record.calls);
     d.record_llm(
         interp.behaviours.clone(),
+        Some(interp.intents.clone()),
         interp.fallback,
         LlmUsage {
             calls: interp.calls,

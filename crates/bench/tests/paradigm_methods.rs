@@ -14,6 +14,7 @@ use point_bench::latency::Latency;
 use point_bench::method::{LlmSpec, Method};
 use point_bench::record::RunRecord;
 use point_bench::runner::{self, Filter, RunConfig};
+use point_schedule_dsl::Behaviour;
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {
@@ -74,8 +75,12 @@ fn run_one(method: Method, llm: LlmSpec, scenario: &str, latency: f64) -> RunRec
     rec
 }
 
-fn strings(v: &[&str]) -> Vec<String> {
-    v.iter().map(|s| s.to_string()).collect()
+fn behaviours(v: &[&str]) -> Vec<Behaviour> {
+    v.iter().map(|s| Behaviour::from_name(s).unwrap()).collect()
+}
+
+fn intent_names(r: &RunRecord) -> Vec<&'static str> {
+    r.intents.iter().map(|i| i.intent.name()).collect()
 }
 
 /// Free of at-fault collisions (nuPlan's metric).
@@ -86,11 +91,14 @@ fn no_collision(rec: &RunRecord) -> bool {
 #[test]
 fn dilu_plus_plus_realizes_a_lane_change_and_a_stop() {
     let cl = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0052", 0.0);
-    assert_eq!(cl.label, strings(&["change_left"]));
+    assert_eq!(cl.label, behaviours(&["change_left"]));
     assert!(cl.realization.realized, "{:?}", cl.realization);
     assert!(no_collision(&cl));
     // It changed left, then idled in the new lane.
-    assert_eq!(cl.predicted, Some(strings(&["change_left", "keep_lane"])));
+    assert_eq!(
+        cl.predicted,
+        Some(behaviours(&["change_left", "keep_lane"]))
+    );
     assert_eq!(cl.intent_correct, Some(true));
     // 1 Hz over the 20 s scenario: one selector call per decision.
     let seconds = cl.steps as f64 * 0.1;
@@ -103,12 +111,17 @@ fn dilu_plus_plus_realizes_a_lane_change_and_a_stop() {
     );
 
     let stop = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0140", 0.0);
-    assert_eq!(stop.intents, strings(&["stop"]));
+    assert_eq!(intent_names(&stop), ["stop"]);
     assert!(stop.realization.realized, "{:?}", stop.realization);
     assert!(no_collision(&stop));
     // Braking until stopped, then a held stop (keep_lane while stopped).
-    assert_eq!(stop.predicted, Some(strings(&["decelerate", "keep_lane"])));
-    assert_eq!(stop.intent_correct, Some(true));
+    assert_eq!(
+        stop.predicted,
+        Some(behaviours(&["decelerate", "keep_lane"]))
+    );
+    // Mode II's five meta-actions cannot say "stop": a slow-down is not
+    // recognized as one (recognition compares intents).
+    assert_eq!(stop.intent_correct, Some(false));
 }
 
 #[test]
@@ -118,7 +131,7 @@ fn dilu_plus_follows_the_expert_and_claims_nothing_else() {
     // Instruction-free: the start lane's expert stays in its lane, so no
     // lane change is chosen and the change_left label is not realized.
     assert!(
-        !predicted.iter().any(|b| b.starts_with("change_")),
+        !predicted.iter().any(|b| b.name().starts_with("change_")),
         "{predicted:?}"
     );
     assert_eq!(rec.intent_correct, Some(false));
@@ -140,7 +153,7 @@ fn dilu_plus_follows_the_expert_and_claims_nothing_else() {
 fn mode1_realizes_one_lane_change_but_not_an_overtake() {
     let cl = run_one(Method::Mode1, LlmSpec::Oracle, "S0052", 0.0);
     assert!(cl.realization.realized, "{:?}", cl.realization);
-    assert_eq!(cl.predicted, Some(strings(&["change_left"])));
+    assert_eq!(cl.predicted, Some(behaviours(&["change_left"])));
     assert_eq!(cl.intent_correct, Some(true));
     assert_eq!(cl.llm_usage.calls, 1);
     assert!(no_collision(&cl));
@@ -150,9 +163,9 @@ fn mode1_realizes_one_lane_change_but_not_an_overtake() {
     let ot = run_one(Method::Mode1, LlmSpec::Oracle, "S0027", 0.0);
     assert_eq!(
         ot.label,
-        strings(&["change_left", "accelerate", "change_right"])
+        behaviours(&["change_left", "accelerate", "change_right"])
     );
-    assert_eq!(ot.predicted, Some(strings(&["keep_lane"])));
+    assert_eq!(ot.predicted, Some(behaviours(&["keep_lane"])));
     assert_eq!(ot.intent_correct, Some(false));
     assert!(!ot.realization.realized);
     assert_eq!(ot.realization.completed, 0, "{:?}", ot.realization);
@@ -160,14 +173,17 @@ fn mode1_realizes_one_lane_change_but_not_an_overtake() {
 
     // A pull-over: one change right, then a stop.
     let po = run_one(Method::Mode1, LlmSpec::Oracle, "S0149", 0.0);
-    assert_eq!(po.predicted, Some(strings(&["change_right", "decelerate"])));
+    assert_eq!(
+        po.predicted,
+        Some(behaviours(&["change_right", "decelerate"]))
+    );
     assert!(po.realization.realized, "{:?}", po.realization);
 }
 
 #[test]
 fn diffusion_es_style_changes_left_on_a_change_left_pair() {
     let rec = run_one(Method::DiffusionEs, LlmSpec::Oracle, "S0052", 0.0);
-    assert_eq!(rec.predicted, Some(strings(&["change_left"])));
+    assert_eq!(rec.predicted, Some(behaviours(&["change_left"])));
     assert!(rec.realization.realized, "{:?}", rec.realization);
     assert!(no_collision(&rec));
     assert_eq!(rec.trace.outcome, "modified");
@@ -217,7 +233,7 @@ fn dilu_plus_plus_sequences_an_overtake_and_two_changes() {
     let ot = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0081", 0.0);
     assert_eq!(
         ot.predicted.as_deref().unwrap()[..3],
-        strings(&["change_left", "accelerate", "change_right"])[..]
+        behaviours(&["change_left", "accelerate", "change_right"])[..]
     );
     assert_eq!(ot.intent_correct, Some(true));
     assert!(ot.realization.realized, "{:?}", ot.realization);
@@ -225,7 +241,7 @@ fn dilu_plus_plus_sequences_an_overtake_and_two_changes() {
     let two = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0008", 0.0);
     assert_eq!(
         two.predicted,
-        Some(strings(&["change_left", "change_left", "keep_lane"]))
+        Some(behaviours(&["change_left", "change_left", "keep_lane"]))
     );
     assert!(two.realization.realized, "{:?}", two.realization);
 }

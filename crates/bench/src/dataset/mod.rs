@@ -39,7 +39,7 @@ pub mod traffic;
 
 pub use generator::GENERATOR_VERSION;
 pub use instructions::{Instruction, Intent, Need, Params, Register};
-pub use pairs::{Behaviour, Pair, PairTags, behaviours_for};
+pub use pairs::{Behaviour, Pair, PairTags, PairView, behaviours_for};
 pub use regen::{RegenReport, regenerate, verify};
 pub use splits::{Split, load_pairs, load_split};
 pub use start::instantiate;

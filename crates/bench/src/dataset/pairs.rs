@@ -214,6 +214,48 @@ pub struct Pair {
     pub time_budget_s: Option<f64>,
 }
 
+/// What a method may know of a pair: the instruction and where it is
+/// given, never its label. The runner hands methods this view; only the
+/// evaluator and the oracle backend (through [`crate::llm_spec::SealedLabel`])
+/// reach the label.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PairView {
+    /// `P0001`, ...: keys results and seeds sampled latencies.
+    pub id: String,
+    /// The instruction's text.
+    pub instruction: String,
+    /// The scenario name.
+    pub scenario: String,
+    /// The ego start lane (0 = rightmost).
+    pub ego_lane: usize,
+    /// Lanes across the road.
+    pub lane_count: usize,
+}
+
+impl Pair {
+    /// The labelled intents with their parameters: the instruction's
+    /// target speed on the intents that take one, its place on the
+    /// terminal intent.
+    pub fn intent_specs(&self) -> Vec<point_schedule_dsl::IntentSpec> {
+        point_schedule_dsl::IntentSpec::with_params(
+            &self.intents,
+            self.params.target_speed_mps,
+            self.params.poi.as_deref(),
+        )
+    }
+
+    /// The label-free view of this pair.
+    pub fn view(&self) -> PairView {
+        PairView {
+            id: self.id.clone(),
+            instruction: self.instruction.clone(),
+            scenario: self.scenario.clone(),
+            ego_lane: self.ego_lane,
+            lane_count: self.lane_count,
+        }
+    }
+}
+
 /// A context the builder can pair instructions with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Context {
