@@ -11,6 +11,7 @@ pub mod llm_spec;
 pub mod method;
 pub mod mode1;
 pub mod mode2;
+pub mod provenance;
 pub mod realization;
 pub mod recognition;
 pub mod record;

@@ -173,6 +173,9 @@ pub struct Summary {
     pub by_latency: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Timing of the invocation that wrote this summary.
     pub timing: TimingBlock,
+    /// The dataset, prompt version and commit the runs were made with.
+    #[serde(default)]
+    pub provenance: Option<crate::provenance::Provenance>,
 }
 
 /// The row label of a run: the method, plus its LLM backend (and model,
@@ -398,6 +401,15 @@ pub fn timing(t: &TimingBlock) -> String {
 /// The full Markdown report.
 pub fn markdown(s: &Summary) -> String {
     let mut out = String::new();
+    if let Some(p) = &s.provenance {
+        out.push_str(&format!(
+            "Dataset: POINT generator v{} (sha256 {}), prompts {}, commit {}.\n\n",
+            p.generator_version,
+            &p.dataset_hash[..p.dataset_hash.len().min(12)],
+            p.prompt_version,
+            p.commit
+        ));
+    }
     out.push_str("## Table 1: methods\n\n");
     out.push_str(&table1(s));
     out.push_str("\n## Table 2: ablations\n\n");

@@ -51,6 +51,10 @@ pub enum BenchError {
     /// An LLM backend could not be set up.
     #[error(transparent)]
     Backend(#[from] crate::llm_spec::BackendError),
+    /// The output directory holds results of another dataset or prompt
+    /// version.
+    #[error(transparent)]
+    Provenance(#[from] crate::provenance::ProvenanceError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
@@ -266,6 +270,10 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     }
 
     std::fs::create_dir_all(&cfg.out_dir).map_err(io_err(&cfg.out_dir))?;
+    let provenance = crate::provenance::Provenance::of(&cfg.data_dir)?;
+    if let Some(warning) = provenance.check_resume(&cfg.out_dir)? {
+        eprintln!("warning: {warning}");
+    }
     let results_path = cfg.out_dir.join("results.jsonl");
     let (previous, bad) = read_results(&results_path)?;
     for b in &bad {
@@ -395,7 +403,8 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         .collect();
     let wall = started.elapsed().as_secs_f64();
     let timing = TimingBlock::of(&new, wall, cfg.jobs);
-    let summary = report::summarize(&selected, timing);
+    let mut summary = report::summarize(&selected, timing);
+    summary.provenance = Some(provenance);
     write_atomic(
         &cfg.out_dir.join("summary.json"),
         &(serde_json::to_string_pretty(&summary).expect("summary serializes") + "\n"),
