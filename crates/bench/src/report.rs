@@ -1,11 +1,73 @@
 //! Aggregates run records into `summary.json`, `table.md` and `table.csv`:
-//! Table 1 (one row per method), Table 2 (ablations), breakdowns per intent
-//! and per density, the latency sweep and a timing block.
+//! Table 1 (one row per method), Table 2 (ablations), breakdowns per intent,
+//! per density and per instruction split (`tune` in-sample, `test` held
+//! out), the latency sweep and a timing block.
+//!
+//! **Uncertainty.** REA and intent accuracy carry 95 % confidence intervals
+//! from a percentile bootstrap clustered by instruction ([`cluster_ci`]):
+//! each instruction has about three pairs whose outcomes are correlated, so
+//! whole instructions are resampled, [`BOOTSTRAP_RESAMPLES`] times, with a
+//! fixed seed (the intervals are deterministic like everything else).
+//!
+//! **Upper bounds.** Rows answered by the `oracle` backend read the labels;
+//! they bound what interpretation can reach and are marked as such.
 
 use crate::record::RunRecord;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+
+/// Resamples of the clustered bootstrap.
+pub const BOOTSTRAP_RESAMPLES: usize = 1000;
+/// Seed of the clustered bootstrap.
+pub const BOOTSTRAP_SEED: u64 = 0x626f_6f74;
+
+/// A 95 % confidence interval (fractions).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Interval {
+    /// 2.5th percentile.
+    pub lo: f64,
+    /// 97.5th percentile.
+    pub hi: f64,
+}
+
+/// The 95 % percentile-bootstrap interval of the mean of `outcome` over
+/// `runs`, resampling instructions (clusters) with replacement; `None` when
+/// no run has an outcome.
+pub fn cluster_ci(runs: &[&RunRecord], outcome: impl Fn(&RunRecord) -> Option<bool>) -> Option<Interval> {
+    let mut clusters: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
+    for r in runs {
+        if let Some(ok) = outcome(r) {
+            let c = clusters.entry(r.instruction_id.as_str()).or_default();
+            c.0 += f64::from(u8::from(ok));
+            c.1 += 1.0;
+        }
+    }
+    let sums: Vec<(f64, f64)> = clusters.into_values().collect();
+    if sums.is_empty() {
+        return None;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+    let mut means: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+        .map(|_| {
+            let (mut hit, mut n) = (0.0, 0.0);
+            for _ in 0..sums.len() {
+                let (h, k) = sums[rng.random_range(0..sums.len())];
+                hit += h;
+                n += k;
+            }
+            hit / n
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((q * (means.len() - 1) as f64).round() as usize).min(means.len() - 1)];
+    Some(Interval {
+        lo: at(0.025),
+        hi: at(0.975),
+    })
+}
 
 /// Means over a group of runs.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -30,8 +92,14 @@ pub struct Aggregate {
     pub comfort: f64,
     /// Mean closed-loop score.
     pub score: f64,
-    /// Intent recognition accuracy over runs that predict a sequence.
+    /// Intent recognition accuracy over runs that predict intents.
     pub intent: Option<f64>,
+    /// 95 % interval of `realization`, clustered by instruction.
+    #[serde(default)]
+    pub realization_ci: Option<Interval>,
+    /// 95 % interval of `intent`, clustered by instruction.
+    #[serde(default)]
+    pub intent_ci: Option<Interval>,
     /// Fraction of runs that fell back to lane keeping.
     pub fallback: f64,
     /// Mean LLM calls per scenario.
@@ -62,6 +130,8 @@ impl Aggregate {
             score: mean(&|r| r.scores.score),
             intent: (!predicted.is_empty())
                 .then(|| predicted.iter().filter(|&&c| c).count() as f64 / predicted.len() as f64),
+            realization_ci: None,
+            intent_ci: None,
             fallback: mean(&|r| r.fallback as u8 as f64),
             llm_calls: mean(&|r| r.llm_usage.calls as f64),
             at_fault_rate: mean(&|r| (r.scores.no_at_fault_collisions < 1.0) as u8 as f64),
@@ -169,6 +239,9 @@ pub struct Summary {
     pub by_intent: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Per method label, per density.
     pub by_density: BTreeMap<String, BTreeMap<String, Aggregate>>,
+    /// Per method label, per instruction split (`tune`, `test`).
+    #[serde(default)]
+    pub by_split: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Per method label, per `--latency` setting (`0.5`, `measured`, ...).
     pub by_latency: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Timing of the invocation that wrote this summary.
@@ -234,14 +307,27 @@ pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
         s.categories.insert(label(r), r.category.clone());
     }
     for (m, runs) in &groups {
-        s.methods
-            .insert(m.clone(), Aggregate::of(runs.iter().copied()));
+        let mut a = Aggregate::of(runs.iter().copied());
+        a.realization_ci = cluster_ci(runs, |r| Some(r.realization.realized));
+        a.intent_ci = cluster_ci(runs, |r| r.intent_correct);
+        s.methods.insert(m.clone(), a);
         let mut by_intent: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
         let mut by_density: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        let mut by_split: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
         for r in runs {
             by_intent.entry(intent_key(r)).or_default().push(r);
             by_density.entry(r.density.clone()).or_default().push(r);
+            let split = crate::dataset::instructions::split_of(&r.instruction_id)
+                .map_or("unknown", |s| s.as_str());
+            by_split.entry(split.to_string()).or_default().push(r);
         }
+        s.by_split.insert(
+            m.clone(),
+            by_split
+                .into_iter()
+                .map(|(k, v)| (k, Aggregate::of(v)))
+                .collect(),
+        );
         s.by_intent.insert(
             m.clone(),
             by_intent
@@ -278,29 +364,48 @@ fn opt_pct(x: Option<f64>) -> String {
     x.map_or("–".into(), pct)
 }
 
+/// A percentage with its interval: `81.1 [78.0–84.0]`.
+fn with_ci(x: Option<f64>, ci: Option<Interval>) -> String {
+    match (x, ci) {
+        (Some(x), Some(ci)) => format!("{} [{}–{}]", pct(x), pct(ci.lo), pct(ci.hi)),
+        (x, _) => opt_pct(x),
+    }
+}
+
+/// Whether a row reads the labels (the `oracle` backend): an upper bound.
+fn is_upper_bound(label: &str) -> bool {
+    label.contains("[oracle")
+}
+
 /// Table 1 as Markdown.
 pub fn table1(s: &Summary) -> String {
     let mut out = String::new();
-    out.push_str("| method | category | REA ↑ | collision ↑ | TTC ↑ | drivable ↑ | speed ↑ | direction ↑ | progress ↑ | intent ↑ | score ↑ | LLM calls | runs |\n");
+    out.push_str("| method | category | REA ↑ [95 % CI] | collision ↑ | TTC ↑ | drivable ↑ | speed ↑ | direction ↑ | progress ↑ | intent ↑ [95 % CI] | score ↑ | LLM calls | runs |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (m, a) in &s.methods {
+        let name = if is_upper_bound(m) {
+            format!("{m} (upper bound)")
+        } else {
+            m.clone()
+        };
         let _ = writeln!(
             out,
-            "| {m} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |",
             s.categories.get(m).map_or("", String::as_str),
-            pct(a.realization),
+            with_ci(Some(a.realization), a.realization_ci),
             pct(a.collision),
             pct(a.ttc),
             pct(a.drivable),
             pct(a.speed),
             pct(a.direction),
             pct(a.progress),
-            opt_pct(a.intent),
+            with_ci(a.intent, a.intent_ci),
             pct(a.score),
             a.llm_calls,
             a.runs
         );
     }
+    out.push_str("\nREA and intent carry 95 % bootstrap intervals clustered by instruction. Rows marked (upper bound) are answered by the `oracle` backend, which reads the labels: they bound what interpretation can reach and are not results of a method.\n");
     out
 }
 
@@ -422,6 +527,8 @@ pub fn markdown(s: &Summary) -> String {
     out.push_str(&breakdown("intent", &s.by_intent));
     out.push_str("\n## Per density\n\n");
     out.push_str(&breakdown("density", &s.by_density));
+    out.push_str("\n## Per instruction split (tune: in-sample for rules and prompts; test: held out)\n\n");
+    out.push_str(&breakdown("split", &s.by_split));
     out.push_str("\n## Timing\n\n");
     out.push_str(&timing(&s.timing));
     out
