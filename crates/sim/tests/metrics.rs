@@ -10,6 +10,7 @@ use point_sim::agent::{AgentKind, AgentState, TrackedAgent};
 use point_sim::ego::{EgoState, VehicleParams};
 use point_sim::geometry::{Pose, Vec2};
 use point_sim::lane_graph::{Lane, LaneGraph, LaneId, MapSpec, straight_road};
+use point_sim::metrics::ComfortDefinition::{Felt, NuPlan};
 use point_sim::metrics::{
     self, CollisionType, ComfortSignal, MetricReport, MetricScores, evaluate,
 };
@@ -266,6 +267,41 @@ fn a_lateral_collision_is_at_fault_only_between_lanes() {
     // The collided car is out of the TTC from the collision on.
     assert_eq!(r.time_to_collision_within_bound.score, 1.0);
     assert_eq!(r.time_to_collision_within_bound.min_ttc, None);
+}
+
+#[test]
+fn a_track_at_or_below_five_cm_per_second_is_stopped() {
+    // nuPlan's `is_track_stopped`: speed ≤ 0.05 m/s. The ego fully in lane
+    // 0 at 10 m/s, a car alongside in lane 1 overlapping it 0.1 m sideways
+    // (the geometry of the lateral test above: not behind, not at the front
+    // bumper). Stopped, the car makes a stopped-track collision, at fault;
+    // moving, an active lateral one, not at fault in one lane.
+    let map = road(2);
+    let x0 = 50.0;
+    let side = |v: f64| {
+        let h = cruise(5, x0, 0.0, 10.0, |_| {
+            vec![car(2, x0 + 1.461, HALF_W + 1.0 - 0.1, v)]
+        });
+        report(&h, &map).no_ego_at_fault_collisions
+    };
+    for v in [0.03, 0.05] {
+        let c = side(v);
+        assert_eq!(c.events.len(), 1);
+        let e = c.events[0];
+        assert_eq!(e.step, 0);
+        assert_eq!(e.collision_type, CollisionType::StoppedTrack, "v = {v}");
+        assert!(e.at_fault);
+        assert_eq!(c.at_fault_vehicles, 1);
+        assert_eq!(c.score, 0.0);
+        // ½·|10 − v|, both heading along x.
+        assert_close(e.ego_delta_v, 0.5 * (10.0 - v), 1e-12);
+    }
+    let c = side(0.06);
+    let e = c.events[0];
+    assert_eq!(e.collision_type, CollisionType::ActiveLateral);
+    assert!(!e.at_fault);
+    assert_eq!(c.score, 1.0);
+    assert_close(e.ego_delta_v, 4.97, 1e-12);
 }
 
 // ----------------------------------------------------------------------- TTC
@@ -690,7 +726,8 @@ fn a_jerk_spike_fails_on_longitudinal_jerk_alone() {
     // to −3.99375 and 0.99375 m/s², both in bounds; its derivative (window
     // 15, weights k/280) peaks at 4.2 · 1.0044643 = 4.21875 m/s³ > 4.13,
     // the figure scipy's savgol_filter gives for the same signal. The
-    // magnitude only falls by 3 m/s², a jerk of 3.013 < 8.37.
+    // magnitude |a| only falls by 3 m/s², a jerk of 3.0133928571 < 8.37,
+    // which nuPlan rounds to 8 decimals.
     let map = road(1);
     let mut a = vec![-3.6; 30];
     a.extend([0.6; 30]);
@@ -698,9 +735,14 @@ fn a_jerk_spike_fails_on_longitudinal_jerk_alone() {
     assert_close(c.min_lon_accel, -3.99375, 1e-9);
     assert_close(c.max_lon_accel, 0.99375, 1e-9);
     assert_close(c.max_abs_lon_jerk, 4.21875, 1e-9);
-    assert_close(c.max_abs_jerk, 3.013_392_857_142_857, 1e-9);
+    assert_close(c.max_abs_jerk, 3.013_392_86, 1e-12);
     assert_eq!(c.violated, vec![ComfortSignal::LonJerk]);
     assert_eq!(c.score, 0.0);
+    // Straight, the felt variant reads the same, unrounded.
+    let felt = metrics::ego_is_comfortable_as(&accel_profile(&a, 15.0), DT, Felt);
+    assert_close(felt.max_abs_lon_jerk, 4.21875, 1e-9);
+    assert_close(felt.max_abs_jerk, 3.013_392_857_142_857, 1e-9);
+    assert_eq!(felt.violated, vec![ComfortSignal::LonJerk]);
     // Half the step (2.1 m/s²) stays within every bound.
     let mut a = vec![-1.5; 30];
     a.extend([0.6; 30]);
@@ -709,18 +751,48 @@ fn a_jerk_spike_fails_on_longitudinal_jerk_alone() {
     assert_eq!(c.score, 1.0);
 }
 
-/// Constant speed `v` on a circle at yaw rate `w` for `n` steps.
+#[test]
+fn straight_braking_at_three_reads_the_same_in_both_definitions() {
+    // 40 steps at −3 m/s² from 15 m/s, no steering: ω = α = 0, so nuPlan's
+    // x acceleration is a = −3 and its magnitude |a| = 3, constant, jerks 0;
+    // the felt variant's a − r·ω² and |(a_x, a_y)| are the same numbers.
+    let h = accel_profile(&[-3.0; 40], 15.0);
+    for definition in [NuPlan, Felt] {
+        let s = metrics::comfort::comfort_signals(&h, DT, definition);
+        assert_eq!(s.lon_accel.len(), 40);
+        for k in 0..40 {
+            assert_close(s.lon_accel[k], -3.0, 1e-9);
+            assert_close(s.lat_accel[k], 0.0, 1e-12);
+            assert_close(s.lon_jerk[k], 0.0, 1e-9);
+            assert_close(s.jerk[k], 0.0, 1e-9);
+            assert_close(s.yaw_rate[k], 0.0, 1e-12);
+        }
+        let c = metrics::ego_is_comfortable_as(&h, DT, definition);
+        assert_eq!(c.definition, definition);
+        assert_close(c.min_lon_accel, -3.0, 1e-9);
+        assert_eq!(c.score, 1.0);
+    }
+    // −4.1 m/s² is beyond −4.05 in both.
+    let h = accel_profile(&[-4.1; 40], 20.0);
+    for definition in [NuPlan, Felt] {
+        let c = metrics::ego_is_comfortable_as(&h, DT, definition);
+        assert_eq!(c.violated, vec![ComfortSignal::LonAccel]);
+    }
+}
+
+/// Constant speed `v` on a circle at yaw rate `w` for `n` steps, with the
+/// steering angle the bicycle needs for it, `tan δ = w·L / v`.
 fn circle(n: usize, v: f64, w: f64) -> History {
     let r = v / w;
+    let steer = (w * P.wheelbase / v).atan();
     history(
         (0..n)
             .map(|k| {
                 let t = k as f64 * DT;
                 let h = point_sim::geometry::wrap_angle(w * t);
-                (
-                    ego(r * (w * t).sin(), r * (1.0 - (w * t).cos()), h, v, 0.0),
-                    vec![],
-                )
+                let mut e = ego(r * (w * t).sin(), r * (1.0 - (w * t).cos()), h, v, 0.0);
+                e.steer = steer;
+                (e, vec![])
             })
             .collect(),
     )
@@ -729,25 +801,93 @@ fn circle(n: usize, v: f64, w: f64) -> History {
 #[test]
 fn yaw_rate_and_lateral_acceleration_on_circles() {
     // 10 s at 0.5 rad/s and 5 m/s: the heading wraps past π, the yaw rate
-    // stays 0.5, the lateral acceleration v·ω = 2.5 m/s², the longitudinal
-    // one −r·ω² = −1.461 · 0.25 m/s². Comfortable.
-    let c = metrics::ego_is_comfortable(&circle(101, 5.0, 0.5), DT);
+    // stays 0.5 and the yaw acceleration 0 in both definitions.
+    //
+    // nuPlan: the recorded ω = v·tanδ/L = 0.5, α = 0; `get_acceleration_
+    // shifted` puts +r·ω² = 1.461 · 0.25 = 0.36525 m/s² on x and nothing on
+    // y, so the lateral acceleration reads 0. The magnitude |a| is 0.
+    //
+    // Felt: a_x = a − r·ω² = −0.36525, a_y = v·ω = 2.5 m/s², magnitude
+    // hypot(0.36525, 2.5), constant, so no jerk.
+    let h = circle(101, 5.0, 0.5);
+    let c = metrics::ego_is_comfortable(&h, DT);
+    assert_eq!(c.definition, NuPlan);
     assert_close(c.max_abs_yaw_rate, 0.5, 1e-9);
     assert_close(c.max_abs_yaw_accel, 0.0, 1e-9);
-    assert_close(c.max_abs_lat_accel, 2.5, 1e-9);
-    assert_close(c.min_lon_accel, -1.461 * 0.25, 1e-9);
+    assert_eq!(c.max_abs_lat_accel, 0.0);
+    assert_close(c.min_lon_accel, 0.36525, 1e-12);
+    assert_close(c.max_lon_accel, 0.36525, 1e-12);
+    assert_close(c.max_abs_jerk, 0.0, 1e-12);
     assert_eq!(c.score, 1.0);
-    // 1 rad/s at 2 m/s: the yaw rate alone is too high.
-    let c = metrics::ego_is_comfortable(&circle(60, 2.0, 1.0), DT);
+    let f = metrics::ego_is_comfortable_as(&h, DT, Felt);
+    assert_close(f.max_abs_yaw_rate, 0.5, 1e-9);
+    assert_close(f.max_abs_lat_accel, 2.5, 1e-9);
+    assert_close(f.min_lon_accel, -0.36525, 1e-9);
+    assert_close(f.max_abs_jerk, 0.0, 1e-9);
+    assert_eq!(f.score, 1.0);
+    // 1 rad/s at 2 m/s: the yaw rate alone is too high, in both; nuPlan's
+    // x acceleration is r·ω² = 1.461.
+    let h = circle(60, 2.0, 1.0);
+    let c = metrics::ego_is_comfortable(&h, DT);
     assert_close(c.max_abs_yaw_rate, 1.0, 1e-9);
+    assert_close(c.max_lon_accel, 1.461, 1e-12);
     assert_eq!(c.violated, vec![ComfortSignal::YawRate]);
-    // 0.5 rad/s at 10 m/s: 5 m/s² sideways, beyond 4.89; 0.45 rad/s
-    // (4.5 m/s²) is fine.
-    let c = metrics::ego_is_comfortable(&circle(60, 10.0, 0.5), DT);
-    assert_close(c.max_abs_lat_accel, 5.0, 1e-9);
-    assert_eq!(c.violated, vec![ComfortSignal::LatAccel]);
-    let c = metrics::ego_is_comfortable(&circle(60, 10.0, 0.45), DT);
+    let f = metrics::ego_is_comfortable_as(&h, DT, Felt);
+    assert_eq!(f.violated, vec![ComfortSignal::YawRate]);
+    // 0.5 rad/s at 10 m/s: 5 m/s² sideways. nuPlan never sees it (lateral
+    // 0): comfortable. Felt: beyond 4.89; at 0.45 rad/s (4.5 m/s²) fine.
+    let h = circle(60, 10.0, 0.5);
+    let c = metrics::ego_is_comfortable(&h, DT);
+    assert_eq!(c.max_abs_lat_accel, 0.0);
     assert_eq!(c.score, 1.0);
+    let f = metrics::ego_is_comfortable_as(&h, DT, Felt);
+    assert_close(f.max_abs_lat_accel, 5.0, 1e-9);
+    assert_eq!(f.violated, vec![ComfortSignal::LatAccel]);
+    let f = metrics::ego_is_comfortable_as(&circle(60, 10.0, 0.45), DT, Felt);
+    assert_eq!(f.score, 1.0);
+    // The report carries both; the score follows nuPlan's.
+    let r = report(&circle(60, 10.0, 0.5), &road(1));
+    assert_eq!(r.ego_is_comfortable.score, 1.0);
+    assert_eq!(r.ego_is_comfortable_felt.score, 0.0);
+    assert_eq!(r.scores.ego_is_comfortable, 1.0);
+}
+
+#[test]
+fn nuplan_puts_the_angular_acceleration_term_on_the_longitudinal_axis() {
+    // 10 m/s straight along x, then from step 20 on the steering angle for
+    // ω = 0.2 rad/s (tan δ = 0.2·L/10), headings integrated as the bicycle
+    // does. nuPlan's raw x acceleration: 0 before step 20; at step 20
+    // r·ω² + r·α with α = 0.2 / 0.1 = 2 rad/s², i.e. 0.05844 + 2.922; after
+    // it r·ω² = 0.05844. Smoothed (window 8, weights [−3, 3, 7, 9, 9, 7, 3,
+    // −3]/32 on samples i−3..i+4), it peaks at i = 20:
+    // 2.922·9/32 + 0.05844·(9+9+7+3−3)/32 = 0.8218125 + 0.04565625
+    // = 0.86746875 m/s². Lateral: 0.
+    let v = 10.0;
+    let steer = (0.2 * P.wheelbase / v).atan();
+    let mut heading = 0.0;
+    let mut steps = Vec::new();
+    for k in 0..40 {
+        let mut e = ego(10.0 + v * DT * k as f64, 0.0, heading, v, 0.0);
+        if k >= 20 {
+            e.steer = steer;
+        }
+        heading += v * e.steer.tan() / P.wheelbase * DT;
+        steps.push((e, vec![]));
+    }
+    let h = history(steps);
+    let s = metrics::comfort::comfort_signals(&h, DT, NuPlan);
+    let (k_max, max) = s
+        .lon_accel
+        .iter()
+        .copied()
+        .enumerate()
+        .fold((0, f64::MIN), |m, (k, x)| if x > m.1 { (k, x) } else { m });
+    assert_eq!(k_max, 20);
+    assert_close(max, 0.867_468_75, 1e-8);
+    assert!(s.lat_accel.iter().all(|&y| y == 0.0));
+    // Long after the step, the steady r·ω² (the positions are straight,
+    // only the recorded state turns: nuPlan reads the state).
+    assert_close(s.lon_accel[32], 0.05844, 1e-8);
 }
 
 // ------------------------------------------------------------- whole report

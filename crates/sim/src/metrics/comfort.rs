@@ -11,21 +11,47 @@
 //! | longitudinal jerk | \|·\| < 4.13 m/s³ |
 //! | jerk (of the acceleration magnitude) | \|·\| < 8.37 m/s³ |
 //!
-//! The signals are computed as nuPlan's `state_extractors` do, with the
-//! Savitzky–Golay filter of [`savgol`](super::savgol):
+//! Two definitions of the signals are computed, both with the
+//! Savitzky–Golay filter of [`savgol`](super::savgol) (window 8, degree 2
+//! to smooth an acceleration; window 15, degree 2 for a jerk; window 5,
+//! degree 2 and 3 for the yaw rate and yaw acceleration of the unwrapped
+//! rear-axle heading).
 //!
-//! - yaw rate and yaw acceleration: first and second derivatives of the
-//!   unwrapped rear-axle heading (window 5, degree 2 and 3);
-//! - accelerations at the box centre, `a_x = a − r·ω²` and
-//!   `a_y = v·ω + r·α` (`a` the recorded longitudinal acceleration, `r` the
-//!   rear-axle-to-centre distance), each smoothed with window 8, degree 2;
-//! - jerks: first derivatives (window 15, degree 2) of the smoothed `a_x`
-//!   and of the smoothed magnitude `|(a_x, a_y)|`.
+//! **[`ComfortDefinition::NuPlan`], the metric's score.** nuPlan's
+//! `state_extractors` read the recorded ego state. Its closed-loop state
+//! comes from the kinematic bicycle, which records the rear-axle
+//! acceleration as `(a, 0)`, the angular velocity `ω = v·tanδ / L` and the
+//! angular acceleration `α = (ω_k − ω_{k−1}) / dt`; `DynamicCarState.
+//! center_acceleration_2d` moves that acceleration to the box centre with
+//! `get_acceleration_shifted`, which adds `r·ω²` and `r·α` (`r` the
+//! rear-axle-to-centre distance) both to the *x* component (rigid-body
+//! kinematics would put `−r·ω²` on x and `r·α` on y; nuPlan's formula is
+//! reproduced as it is). So, per step:
 //!
-//! One deliberate difference: nuPlan's kinematic bicycle records the
-//! rear-axle acceleration as `(a, 0)`, so its lateral acceleration is only
-//! `r·α`; here the centripetal `v·ω` is included, which is what a passenger
-//! feels and what the 4.89 m/s² bound was drawn from.
+//! - longitudinal acceleration (`acceleration_coordinate = "x"`):
+//!   `a + r·ω² + r·α`, smoothed;
+//! - lateral acceleration (`"y"`): the recorded lateral component, 0 in
+//!   closed loop, so this bound never binds;
+//! - the magnitude behind the jerk (`"magnitude"`): `DynamicCarState.
+//!   acceleration`, the norm of the *rear-axle* acceleration, `|a|`,
+//!   smoothed;
+//! - longitudinal jerk and jerk: derivatives of the smoothed x and
+//!   magnitude series;
+//! - yaw rate and yaw acceleration: derivatives of the heading.
+//!
+//! Every series is rounded to 8 decimals as nuPlan's `np.round` does. For
+//! the first observation, which has no predecessor, `α = 0`. A history
+//! whose states carry no steering angle (hand-built ones) reads `ω = 0`
+//! here whatever its headings do, exactly as nuPlan would.
+//!
+//! **[`ComfortDefinition::Felt`], reported beside it.** What a passenger at
+//! the box centre feels: `ω` and `α` are the filtered derivatives of the
+//! heading (as for the yaw signals), and the rear-axle acceleration
+//! `(a, 0)` is moved to the centre by rigid-body kinematics,
+//! `a_x = a − r·ω²` and `a_y = v·ω + r·α`, the centripetal `v·ω` included;
+//! the jerk is that of the smoothed `|(a_x, a_y)|`. Unlike nuPlan's, its
+//! lateral bound binds in curves and lane changes (a 10 m/s, 0.5 rad/s turn
+//! fails it). No rounding.
 
 use super::savgol::{savgol, unwrap_angles};
 use crate::simulation::History;
@@ -45,6 +71,24 @@ pub const MAX_ABS_YAW_ACCEL: f64 = 1.93;
 pub const MAX_ABS_LON_JERK: f64 = 4.13;
 /// Bound of the absolute jerk of the acceleration magnitude (m/s³).
 pub const MAX_ABS_JERK: f64 = 8.37;
+/// Decimals nuPlan rounds every comfort series to (`np.round(.., 8)`).
+pub const NUPLAN_DECIMALS: i32 = 8;
+
+/// How the comfort signals are built from the ego states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ComfortDefinition {
+    /// nuPlan's: the recorded state's rear-axle acceleration, angular
+    /// velocity and angular acceleration, shifted to the centre as
+    /// `get_acceleration_shifted` does; lateral acceleration 0 in closed
+    /// loop. The metric's score.
+    #[default]
+    NuPlan,
+    /// The acceleration felt at the box centre: heading-derived yaw rate and
+    /// yaw acceleration, rigid-body transport including the centripetal
+    /// `v·ω`.
+    Felt,
+}
 
 /// One of the six comfort signals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -84,6 +128,8 @@ pub struct ComfortSignals {
 /// The metric's result: the score and each signal's extreme.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ComfortReport {
+    /// The definition the signals were built with.
+    pub definition: ComfortDefinition,
     /// 1 or 0.
     pub score: f64,
     /// Smallest longitudinal acceleration (m/s²).
@@ -104,16 +150,88 @@ pub struct ComfortReport {
     pub violated: Vec<ComfortSignal>,
 }
 
-/// Computes the six signals from the ego states; `dt` is the observation
-/// spacing (s).
-pub fn comfort_signals(history: &History, dt: f64) -> ComfortSignals {
+/// Computes the six signals from the ego states under `definition`; `dt`
+/// is the observation spacing (s). Every series has one value per
+/// observation (none for an empty history).
+pub fn comfort_signals(
+    history: &History,
+    dt: f64,
+    definition: ComfortDefinition,
+) -> ComfortSignals {
+    match definition {
+        ComfortDefinition::NuPlan => nuplan_signals(history, dt),
+        ComfortDefinition::Felt => felt_signals(history, dt),
+    }
+}
+
+/// Rounds to [`NUPLAN_DECIMALS`] decimals, half to even, as `np.round`.
+fn round_nuplan(v: Vec<f64>) -> Vec<f64> {
+    let scale = 10f64.powi(NUPLAN_DECIMALS);
+    v.into_iter()
+        .map(|x| (x * scale).round_ties_even() / scale)
+        .collect()
+}
+
+/// The unwrapped rear-axle headings.
+fn headings(history: &History) -> Vec<f64> {
+    unwrap_angles(
+        &history
+            .observations
+            .iter()
+            .map(|o| o.ego.pose.heading)
+            .collect::<Vec<_>>(),
+    )
+}
+
+fn nuplan_signals(history: &History, dt: f64) -> ComfortSignals {
+    let params = &history.vehicle;
+    let r = params.rear_axle_to_center;
+    // The recorded angular velocity and its backward difference.
+    let omega: Vec<f64> = history
+        .observations
+        .iter()
+        .map(|o| o.ego.yaw_rate(params))
+        .collect();
+    let alpha: Vec<f64> = (0..omega.len())
+        .map(|k| {
+            if k == 0 || dt <= 0.0 {
+                0.0
+            } else {
+                (omega[k] - omega[k - 1]) / dt
+            }
+        })
+        .collect();
+    let (mut ax, mut mag) = (Vec::new(), Vec::new());
+    for (k, o) in history.observations.iter().enumerate() {
+        // `get_acceleration_shifted` of the rear-axle acceleration (a, 0)
+        // by the displacement (r, 0): both terms land on x, none on y.
+        ax.push(o.ego.a + r * omega[k] * omega[k] + r * alpha[k]);
+        // `DynamicCarState.acceleration`: the rear-axle norm.
+        mag.push(o.ego.a.abs());
+    }
+    let ay = vec![0.0; ax.len()];
+    let lon_accel = round_nuplan(savgol(&ax, 8, 2, 0, dt));
+    let lat_accel = round_nuplan(savgol(&ay, 8, 2, 0, dt));
+    let mag = round_nuplan(savgol(&mag, 8, 2, 0, dt));
+    let h = headings(history);
+    ComfortSignals {
+        lon_jerk: round_nuplan(savgol(&lon_accel, 15, 2, 1, dt)),
+        jerk: round_nuplan(savgol(&mag, 15, 2, 1, dt)),
+        yaw_rate: round_nuplan(savgol(&h, 5, 2, 1, dt)),
+        yaw_accel: round_nuplan(savgol(&h, 5, 3, 2, dt)),
+        lon_accel,
+        lat_accel,
+    }
+}
+
+fn felt_signals(history: &History, dt: f64) -> ComfortSignals {
     let r = history.vehicle.rear_axle_to_center;
-    let egos: Vec<_> = history.observations.iter().map(|o| o.ego).collect();
-    let headings = unwrap_angles(&egos.iter().map(|e| e.pose.heading).collect::<Vec<_>>());
-    let yaw_rate = savgol(&headings, 5, 2, 1, dt);
-    let yaw_accel = savgol(&headings, 5, 3, 2, dt);
+    let h = headings(history);
+    let yaw_rate = savgol(&h, 5, 2, 1, dt);
+    let yaw_accel = savgol(&h, 5, 3, 2, dt);
     let (mut ax, mut ay) = (Vec::new(), Vec::new());
-    for (k, e) in egos.iter().enumerate() {
+    for (k, o) in history.observations.iter().enumerate() {
+        let e = &o.ego;
         ax.push(e.a - r * yaw_rate[k] * yaw_rate[k]);
         ay.push(e.v * yaw_rate[k] + r * yaw_accel[k]);
     }
@@ -135,9 +253,20 @@ fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
-/// Computes the metric; `dt` is the observation spacing (s).
+/// Computes the metric under nuPlan's definition (the one the closed-loop
+/// score uses); `dt` is the observation spacing (s).
 pub fn ego_is_comfortable(history: &History, dt: f64) -> ComfortReport {
-    let s = comfort_signals(history, dt);
+    ego_is_comfortable_as(history, dt, ComfortDefinition::NuPlan)
+}
+
+/// Computes the metric under the given definition; `dt` is the
+/// observation spacing (s).
+pub fn ego_is_comfortable_as(
+    history: &History,
+    dt: f64,
+    definition: ComfortDefinition,
+) -> ComfortReport {
+    let s = comfort_signals(history, dt, definition);
     let (min_lon_accel, max_lon_accel) = if s.lon_accel.is_empty() {
         (0.0, 0.0)
     } else {
@@ -183,6 +312,7 @@ pub fn ego_is_comfortable(history: &History, dt: f64) -> ComfortReport {
         }
     }
     ComfortReport {
+        definition,
         score: if violated.is_empty() { 1.0 } else { 0.0 },
         min_lon_accel,
         max_lon_accel,

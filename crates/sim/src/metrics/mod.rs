@@ -14,7 +14,10 @@
 //! (constant-velocity TTC above 0.95 s throughout),
 //! `speed_limit_compliance` (overspeed integral against 2.23 m/s over the
 //! run) and `ego_is_comfortable` (accelerations, jerks and yaw rates within
-//! nuPlan's bounds, Savitzky–Golay differentiated). Each metric has its own
+//! nuPlan's bounds, Savitzky–Golay differentiated, from the recorded state
+//! as nuPlan reads it; the acceleration felt at the box centre is reported
+//! beside it as a documented variant that does not enter the score). Each
+//! metric has its own
 //! module whose documentation states its definition and any deviation from
 //! nuPlan; [`evaluate`] runs them all into a [`MetricReport`].
 //!
@@ -36,7 +39,9 @@ pub mod score;
 pub mod speed_limit;
 pub mod time_to_collision;
 
-pub use comfort::{ComfortReport, ComfortSignal, ego_is_comfortable};
+pub use comfort::{
+    ComfortDefinition, ComfortReport, ComfortSignal, ego_is_comfortable, ego_is_comfortable_as,
+};
 pub use drivable_area::{DrivableAreaReport, drivable_area_compliance};
 pub use driving_direction::{DrivingDirectionReport, driving_direction_compliance};
 pub use lane_occupancy::{LaneOccupancy, StepOccupancy};
@@ -78,8 +83,11 @@ pub struct MetricReport {
     pub speed_limit_compliance: SpeedLimitReport,
     /// Both progress metrics; `None` without an expert.
     pub progress: Option<ProgressReport>,
-    /// Comfort.
+    /// Comfort under nuPlan's definition (the one in the score).
     pub ego_is_comfortable: ComfortReport,
+    /// Comfort under [`ComfortDefinition::Felt`], the acceleration felt at
+    /// the box centre; reported only, not part of the score.
+    pub ego_is_comfortable_felt: ComfortReport,
 }
 
 impl MetricReport {
@@ -139,6 +147,7 @@ pub fn evaluate(
     let speed = speed_limit_compliance(history, map, &occupancy, dt);
     let progress = expert.map(|e| ego_progress_along_expert_route(history, map, e, route));
     let comfort = ego_is_comfortable(history, dt);
+    let comfort_felt = ego_is_comfortable_as(history, dt, ComfortDefinition::Felt);
     let scores = MetricScores {
         no_ego_at_fault_collisions: collisions.score,
         drivable_area_compliance: drivable.score,
@@ -165,5 +174,6 @@ pub fn evaluate(
         speed_limit_compliance: speed,
         progress,
         ego_is_comfortable: comfort,
+        ego_is_comfortable_felt: comfort_felt,
     }
 }

@@ -7,7 +7,8 @@
 //! order:
 //!
 //! 1. **stopped ego**: ego speed ≤ 0.05 m/s;
-//! 2. **stopped track**: a static object, or a track at ≤ 0.005 m/s;
+//! 2. **stopped track**: a static object, or a track at ≤ 0.05 m/s
+//!    (nuPlan's `is_track_stopped`, `stopped_speed_threshhold = 5e-02`);
 //! 3. **active rear**: the track is behind, i.e. the angle between the ego's
 //!    heading and the vector from the rear axle to the track's centre
 //!    exceeds 150°;
@@ -30,10 +31,13 @@ use crate::geometry::{OrientedBox, Vec2};
 use crate::simulation::History;
 use serde::{Deserialize, Serialize};
 
-/// Ego speed at or below which a collision is a stopped-ego one (m/s).
+/// Ego speed at or below which a collision is a stopped-ego one (m/s):
+/// nuPlan's `_get_collision_type`, `stopped_speed_threshold = 5e-02`.
 pub const EGO_STOPPED_SPEED: f64 = 0.05;
-/// Track speed at or below which a track is stopped (m/s).
-pub const TRACK_STOPPED_SPEED: f64 = 0.005;
+/// Track speed at or below which a track is stopped (m/s): nuPlan's
+/// `is_track_stopped` default, `stopped_speed_threshhold = 5e-02`. (The TTC
+/// metric's own stopped-ego threshold is ten times smaller.)
+pub const TRACK_STOPPED_SPEED: f64 = 0.05;
 /// Angle from the ego's heading beyond which a track is behind (rad): 150°.
 pub const BEHIND_ANGLE: f64 = 150.0 * std::f64::consts::PI / 180.0;
 
