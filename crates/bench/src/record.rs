@@ -23,8 +23,12 @@ pub struct Scores {
     pub progress: f64,
     /// ego_is_making_progress (0 or 1).
     pub making_progress: f64,
-    /// ego_is_comfortable (0 or 1).
+    /// ego_is_comfortable (0 or 1), nuPlan's definition.
     pub comfort: f64,
+    /// The same bounds on what a passenger at the box centre feels (the
+    /// documented `felt` variant beside nuPlan's; 0 or 1).
+    #[serde(default)]
+    pub comfort_felt: f64,
     /// The closed-loop score.
     pub score: f64,
 }

@@ -36,7 +36,10 @@ pub struct Interval {
 /// The 95 % percentile-bootstrap interval of the mean of `outcome` over
 /// `runs`, resampling instructions (clusters) with replacement; `None` when
 /// no run has an outcome.
-pub fn cluster_ci(runs: &[&RunRecord], outcome: impl Fn(&RunRecord) -> Option<bool>) -> Option<Interval> {
+pub fn cluster_ci(
+    runs: &[&RunRecord],
+    outcome: impl Fn(&RunRecord) -> Option<bool>,
+) -> Option<Interval> {
     let mut clusters: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
     for r in runs {
         if let Some(ok) = outcome(r) {
@@ -88,8 +91,11 @@ pub struct Aggregate {
     pub direction: f64,
     /// Mean progress score.
     pub progress: f64,
-    /// Mean comfort score.
+    /// Mean comfort score (nuPlan's definition).
     pub comfort: f64,
+    /// Mean comfort score on the felt signals (documented variant).
+    #[serde(default)]
+    pub comfort_felt: f64,
     /// Mean closed-loop score.
     pub score: f64,
     /// Intent recognition accuracy over runs that predict intents.
@@ -127,6 +133,7 @@ impl Aggregate {
             direction: mean(&|r| r.scores.direction),
             progress: mean(&|r| r.scores.progress),
             comfort: mean(&|r| r.scores.comfort),
+            comfort_felt: mean(&|r| r.scores.comfort_felt),
             score: mean(&|r| r.scores.score),
             intent: (!predicted.is_empty())
                 .then(|| predicted.iter().filter(|&&c| c).count() as f64 / predicted.len() as f64),
@@ -380,8 +387,8 @@ fn is_upper_bound(label: &str) -> bool {
 /// Table 1 as Markdown.
 pub fn table1(s: &Summary) -> String {
     let mut out = String::new();
-    out.push_str("| method | category | REA ↑ [95 % CI] | collision ↑ | TTC ↑ | drivable ↑ | speed ↑ | direction ↑ | progress ↑ | intent ↑ [95 % CI] | score ↑ | LLM calls | runs |\n");
-    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    out.push_str("| method | category | REA ↑ [95 % CI] | collision ↑ | TTC ↑ | drivable ↑ | speed ↑ | direction ↑ | progress ↑ | comfort ↑ (nuPlan / felt) | intent ↑ [95 % CI] | score ↑ | LLM calls | runs |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (m, a) in &s.methods {
         let name = if is_upper_bound(m) {
             format!("{m} (upper bound)")
@@ -390,7 +397,7 @@ pub fn table1(s: &Summary) -> String {
         };
         let _ = writeln!(
             out,
-            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} | {:.2} | {} |",
             s.categories.get(m).map_or("", String::as_str),
             with_ci(Some(a.realization), a.realization_ci),
             pct(a.collision),
@@ -399,6 +406,8 @@ pub fn table1(s: &Summary) -> String {
             pct(a.speed),
             pct(a.direction),
             pct(a.progress),
+            pct(a.comfort),
+            pct(a.comfort_felt),
             with_ci(a.intent, a.intent_ci),
             pct(a.score),
             a.llm_calls,
@@ -527,7 +536,9 @@ pub fn markdown(s: &Summary) -> String {
     out.push_str(&breakdown("intent", &s.by_intent));
     out.push_str("\n## Per density\n\n");
     out.push_str(&breakdown("density", &s.by_density));
-    out.push_str("\n## Per instruction split (tune: in-sample for rules and prompts; test: held out)\n\n");
+    out.push_str(
+        "\n## Per instruction split (tune: in-sample for rules and prompts; test: held out)\n\n",
+    );
     out.push_str(&breakdown("split", &s.by_split));
     out.push_str("\n## Timing\n\n");
     out.push_str(&timing(&s.timing));
@@ -537,12 +548,12 @@ pub fn markdown(s: &Summary) -> String {
 /// Table 1 as CSV.
 pub fn csv(s: &Summary) -> String {
     let mut out = String::from(
-        "method,category,runs,realization,collision,ttc,drivable,speed,direction,progress,comfort,intent,score,llm_calls,fallback,errors\n",
+        "method,category,runs,realization,collision,ttc,drivable,speed,direction,progress,comfort,comfort_felt,intent,score,llm_calls,fallback,errors\n",
     );
     for (m, a) in &s.methods {
         let _ = writeln!(
             out,
-            "\"{m}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{:.4},{:.3},{:.4},{}",
+            "\"{m}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{:.4},{:.3},{:.4},{}",
             s.categories.get(m).map_or("", String::as_str),
             a.runs,
             a.realization,
@@ -553,6 +564,7 @@ pub fn csv(s: &Summary) -> String {
             a.direction,
             a.progress,
             a.comfort,
+            a.comfort_felt,
             a.intent.map_or(String::new(), |x| format!("{x:.4}")),
             a.score,
             a.llm_calls,

@@ -552,6 +552,7 @@ fn scores(m: &MetricReport) -> Scores {
         progress: m.scores.ego_progress_along_expert_route.unwrap_or(1.0),
         making_progress: m.scores.ego_is_making_progress.unwrap_or(1.0),
         comfort: m.scores.ego_is_comfortable,
+        comfort_felt: m.ego_is_comfortable_felt.score,
         score: m.score,
     }
 }
