@@ -55,7 +55,7 @@
 //! `predicted` is the sequence of behaviour instances executed, in order
 //! (repeated choices of a running instance are one entry). `intent_correct`
 //! compares it with the label up to a trailing `keep_lane` on either side
-//! ([`crate::realization::intent_matches`]): a Mode II policy must choose something every
+//! (the runner's one intent rule, `Drive::record_llm`): a Mode II policy must choose something every
 //! second, and the lane keeping after its last manoeuvre is idling, not a
 //! prediction. Every selector call counts in `llm_usage.calls` (LLM calls
 //! with their repair round; one per decision offline), with its tokens;
@@ -75,8 +75,12 @@ use std::collections::{BTreeMap, VecDeque};
 
 /// Time between two decisions (s): DiLu's 1 Hz.
 pub const DECISION_PERIOD: f64 = 1.0;
-/// A `keep_lane` completes after this long (s), the evaluator's rule.
-pub const KEEP_LANE_SECONDS: f64 = 5.0;
+/// A `keep_lane` completes after this long (s): five decision periods, so
+/// that a kept lane enters the history the selector is shown only after
+/// it chose (or let run) lane keeping at five consecutive 1 Hz decisions,
+/// and one idle second between two manoeuvres is not reported as a
+/// behaviour of its own.
+pub const KEEP_LANE_SECONDS: f64 = 5.0 * DECISION_PERIOD;
 /// Speed change (m/s) that completes an `accelerate`, and that an
 /// interrupted `accelerate` or `decelerate` must have reached to count.
 pub const SPEED_STEP: f64 = 2.0;

@@ -8,11 +8,11 @@
 //! inputs; no wall-clock time enters a record except its [`Timing`] block.
 //! Records are identical for any `-j`.
 
-use crate::dataset::{self, Intent, Pair, Split};
+use crate::dataset::{self, Pair, Split};
 use crate::latency::Latency;
 use crate::llm_spec::Backends;
 use crate::method::{LlmSpec, Method};
-use crate::realization::{self, Expected, Thresholds};
+use crate::realization::{self, EvalContext, Expected, Safety, Thresholds};
 use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
 use crate::report::{self, Summary, TimingBlock};
 use point_controller::{LqrConfig, LqrTracker};
@@ -20,6 +20,7 @@ use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed, SinglePlanner}
 use point_planners::closed_loop::ClosedLoop;
 use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStatus};
+use point_schedule_dsl::intent::{self, IntentSpec, RoadContext};
 use point_sim::metrics::MetricReport;
 use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;
@@ -414,45 +415,37 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
     std::fs::rename(&tmp, path).map_err(io_err(path))
 }
 
-/// The evaluator's expectations for a pair, by the dataset's label rule,
-/// with `stop` and the end of `pull_over` as stops.
-pub fn expected_for(pair: &Pair) -> Vec<Expected> {
-    let mut out = Vec::new();
-    let mut lane = pair.ego_lane;
-    let speed = pair.params.target_speed_mps;
-    for intent in &pair.intents {
-        match intent {
-            Intent::ChangeLeft => {
-                out.push(Expected::ChangeLeft);
-                lane += 1;
-            }
-            Intent::ChangeRight => {
-                out.push(Expected::ChangeRight);
-                lane = lane.saturating_sub(1);
-            }
-            Intent::Accelerate => out.push(Expected::Accelerate {
-                target_speed: speed,
-            }),
-            Intent::Decelerate => out.push(Expected::Decelerate {
-                target_speed: speed,
-            }),
-            Intent::KeepLane => out.push(Expected::KeepLane),
-            Intent::Stop => out.push(Expected::Stop),
-            Intent::PullOver => {
-                out.extend(std::iter::repeat_n(Expected::ChangeRight, lane));
-                lane = 0;
-                out.push(Expected::Stop);
-            }
-            Intent::Overtake => {
-                out.extend([
-                    Expected::ChangeLeft,
-                    Expected::Accelerate { target_speed: None },
-                    Expected::ChangeRight,
-                ]);
-            }
-        }
-    }
-    out
+/// The evaluator's criteria for `pair` in the instantiated `scenario`:
+/// the label rule's steps ([`intent::expand`]) mapped by
+/// [`realization::expectations`], with the context the evaluator judges
+/// them in. Fails when the pair's intents have no label in its road.
+pub fn expected_for<'a>(
+    pair: &Pair,
+    scenario: &'a Scenario,
+    map: &'a LaneGraph,
+) -> Result<(Vec<Expected>, EvalContext<'a>), intent::LabelError> {
+    let steps = intent::expand(
+        &pair.intents,
+        RoadContext {
+            lane_count: pair.lane_count,
+            ego_lane: pair.ego_lane,
+        },
+    )?;
+    let specs = IntentSpec::with_params(
+        &pair.intents,
+        pair.params.target_speed_mps,
+        pair.params.poi.as_deref(),
+    );
+    let ctx = EvalContext {
+        map,
+        vehicle: &scenario.ego.vehicle,
+        pois: &scenario.pois,
+        overtake_agent: pair.overtake_agent,
+        start_lane: pair.ego_lane,
+        time_budget: pair.time_budget_s,
+        thresholds: Thresholds::default(),
+    };
+    Ok((realization::expectations(&steps, &specs, &ctx), ctx))
 }
 
 fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
@@ -480,12 +473,7 @@ fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
         intent_correct: None,
         fallback: false,
         scores: Scores::default(),
-        realization: realization::Realization {
-            completed: 0,
-            total: expected_for(pair).len(),
-            completion_times: vec![],
-            realized: false,
-        },
+        realization: realization::Realization::not_run(pair.behaviours.len()),
         llm_usage: LlmUsage::default(),
         steps: 0,
         trace: TraceSummary::default(),
@@ -649,6 +637,13 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
             return rec;
         }
     };
+    let (expected, eval_ctx) = match expected_for(pair, &scenario, map) {
+        Ok(v) => v,
+        Err(e) => {
+            rec.error = Some(format!("the pair's label: {e}"));
+            return rec;
+        }
+    };
     let mut sim = Simulation::new(scenario.clone(), map.clone(), TrafficMode::AsRecorded);
     let tracker = LqrTracker::new(LqrConfig::nuplan());
     let safety = SafetyLayer::new(SafetyConfig::default());
@@ -715,15 +710,7 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     let history = sim.history();
     let metrics =
         point_sim::metrics::evaluate(history, map, scenario.expert.as_deref(), &scenario.route);
-    let expected = expected_for(pair);
-    rec.realization = realization::evaluate(
-        history,
-        map,
-        &scenario.ego.vehicle,
-        &expected,
-        !metrics.no_at_fault_collision(),
-        &Thresholds::default(),
-    );
+    rec.realization = realization::evaluate(history, &eval_ctx, &expected, Safety::of(&metrics));
     rec.scores = scores(&metrics);
     rec.steps = history.commands.len() as u32;
     rec.metrics = serde_json::to_value(&metrics).unwrap_or(serde_json::Value::Null);

@@ -14,7 +14,7 @@
 //! ([`crate::PlannerConfig::substeps`]). Halving the QP size halves the
 //! solve time, which is most of a closed-loop tick; with 40 × 0.1 s steps
 //! `ours` on the dev split took 109 s wall against 58 s on this grid (2
-//! cores), at the same realization.
+//! cores), with the same instructions carried out.
 
 use crate::PlanInfo;
 use crate::frenet_trajectory;

@@ -22,8 +22,11 @@ pub const TTC_REAR: f64 = 4.0;
 pub const ACCEL: f64 = 1.5;
 /// Deceleration used by compiled `decelerate` steps (m/s²).
 pub const DECEL: f64 = 2.0;
-/// The least speed a compiled `decelerate` step takes off (m/s): the
-/// realization criterion's 2 m/s plus a 0.5 m/s margin.
+/// The least speed a compiled `decelerate` step takes off (m/s): 2.5 m/s
+/// (9 km/h) is about the smallest slowdown a passenger who asked for one
+/// feels as "we slowed down" rather than as speed-keeping noise, and it is
+/// five times the 0.5 m/s within which a compiled speed step counts its
+/// target as reached, so the step is never done by tracking error alone.
 pub const SPEED_DROP: f64 = 2.5;
 /// The speed a `decelerate` step whose entry speed is unknown brakes
 /// towards (m/s): low enough to be below any speed the ego may have then,
@@ -31,8 +34,9 @@ pub const SPEED_DROP: f64 = 2.5;
 pub const SLOW_FLOOR: f64 = 1.0;
 /// How long a `decelerate` step whose entry speed is unknown brakes (s):
 /// [`SPEED_DROP`] at [`DECEL`], plus 0.5 s for the planner and tracker to
-/// respond and 1 s for a preceding lane change to settle (its completion
-/// may be judged up to a second after its step ends).
+/// respond and 1 s for a preceding lane change to settle (the lateral
+/// motion of a change goes on for about a second after its planner reports
+/// it done, and braking then would stretch it).
 pub const SLOW_HOLD: f64 = SPEED_DROP / DECEL + 1.5;
 
 fn q(value: f64, unit: Unit) -> Quantity {
