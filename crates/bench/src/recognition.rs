@@ -31,7 +31,7 @@ use point_schedule_dsl::intent::{Intent, IntentSpec};
 
 /// Whether `predicted` recognizes `label` (module docs).
 pub fn intents_match(predicted: &[IntentSpec], label: &[IntentSpec]) -> bool {
-    let tolerance = Thresholds::default().target_speed_tolerance;
+    let tolerance = Thresholds::default().speed_tolerance_mps;
     let (p, l) = (trim(predicted), trim(label));
     p.len() == l.len()
         && p.iter().zip(l).all(|(p, l)| {
@@ -238,7 +238,7 @@ mod tests {
 
     #[test]
     fn target_speeds_match_within_the_evaluators_tolerance() {
-        let tol = Thresholds::default().target_speed_tolerance;
+        let tol = Thresholds::default().speed_tolerance_mps;
         let label = vec![with_speed(Intent::Decelerate, 13.89)];
         assert!(intents_match(
             &[with_speed(Intent::Decelerate, 13.89 + tol - 0.01)],
