@@ -38,7 +38,9 @@ pub mod start;
 pub mod traffic;
 
 pub use generator::GENERATOR_VERSION;
-pub use instructions::{Instruction, Intent, Need, Params, Register};
+pub use instructions::{
+    Instruction, InstructionSplit, Intent, Need, Params, Presumes, Register, Tone,
+};
 pub use pairs::{Behaviour, Pair, PairTags, behaviours_for};
 pub use regen::{RegenReport, regenerate, verify};
 pub use splits::{Split, load_pairs, load_split};
