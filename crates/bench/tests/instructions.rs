@@ -42,7 +42,10 @@ fn register_mix_is_open_ended() {
     let inferred = share(n(Register::Hint) + n(Register::Indirect), ins.len());
     assert!(inferred >= 0.50, "hint + indirect share {inferred}");
     let explicit = share(n(Register::Explicit), ins.len());
-    assert!((0.15..=0.30).contains(&explicit), "explicit share {explicit}");
+    assert!(
+        (0.15..=0.30).contains(&explicit),
+        "explicit share {explicit}"
+    );
     assert!(n(Register::Request) > 0);
     // The explicit lines include numeric commands: a stated speed.
     let numeric = ins
@@ -57,7 +60,10 @@ fn intent_mix_lateral_and_compositional_shares() {
     let ins = load();
     let lateral = share(ins.iter().filter(|i| i.is_lateral()).count(), ins.len());
     assert!((0.60..=0.80).contains(&lateral), "lateral share {lateral}");
-    let comp = share(ins.iter().filter(|i| i.intents.len() > 1).count(), ins.len());
+    let comp = share(
+        ins.iter().filter(|i| i.intents.len() > 1).count(),
+        ins.len(),
+    );
     assert!((0.15..=0.25).contains(&comp), "compositional share {comp}");
     for intent in Intent::ALL {
         let n = ins.iter().filter(|i| i.intents.contains(&intent)).count();
@@ -101,10 +107,12 @@ fn named_places_are_spread_over_every_poi() {
 fn the_harder_scene_needs_are_used_with_fitting_intents() {
     let ins = load();
     let first_lateral = |i: &Instruction| {
-        i.intents
-            .iter()
-            .copied()
-            .find(|x| matches!(x, Intent::ChangeLeft | Intent::ChangeRight | Intent::Overtake))
+        i.intents.iter().copied().find(|x| {
+            matches!(
+                x,
+                Intent::ChangeLeft | Intent::ChangeRight | Intent::Overtake
+            )
+        })
     };
     for need in [
         Need::BusLeader,
@@ -123,7 +131,10 @@ fn the_harder_scene_needs_are_used_with_fitting_intents() {
         for i in lines {
             let ok = match need {
                 Need::Tailgater => i.intents.iter().any(|x| {
-                    matches!(x, Intent::ChangeRight | Intent::Accelerate | Intent::KeepLane)
+                    matches!(
+                        x,
+                        Intent::ChangeRight | Intent::Accelerate | Intent::KeepLane
+                    )
                 }),
                 Need::LaneDrop => first_lateral(i) == Some(Intent::ChangeLeft),
                 Need::BlindSpot | Need::SlowTruckTargetLane => matches!(
