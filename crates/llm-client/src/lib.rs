@@ -6,7 +6,7 @@
 //! On top of it, the **interpretation** layer turns a passenger instruction into a checked
 //! schedule and treats every [`ChatReply::text`] as untrusted until the DSL checker accepts it:
 //! - [`scene_text`]: the deterministic text scene description generated from the scene graph;
-//! - [`prompt`]: versioned prompt templates (`prompts/v1/*.md`) and the [`prompt::PromptBuilder`],
+//! - [`prompt`]: versioned prompt templates (`prompts/v2/*.md`) and the [`prompt::PromptBuilder`],
 //!   with few-shot examples compiled by the DSL compiler and the "w.o. Context" switch;
 //! - [`pipeline`]: raw text → JSON → JSON Schema → typed AST → checker, one repair round,
 //!   lane-keeping fallback, [`pipeline::InterpretationRecord`]s, the

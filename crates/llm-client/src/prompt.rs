@@ -30,23 +30,24 @@ use crate::{ChatMessage, StructuredSchema};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PromptVersion {
-    /// `prompts/v1`.
+    /// `prompts/v2`: v1's templates with its examples replaced by `tune` instructions and
+    /// generic sentences (v1 quoted a held-out `test` instruction; it was removed with it).
     #[default]
-    V1,
+    V2,
 }
 
 impl PromptVersion {
-    /// The directory name, as recorded in run records (`"v1"`).
+    /// The directory name, as recorded in run records (`"v2"`).
     pub fn name(self) -> &'static str {
         match self {
-            PromptVersion::V1 => "v1",
+            PromptVersion::V2 => "v2",
         }
     }
 
     /// The templates of this version.
     pub fn templates(self) -> &'static Templates {
         match self {
-            PromptVersion::V1 => &V1,
+            PromptVersion::V2 => &V2,
         }
     }
 }
@@ -76,17 +77,17 @@ pub struct Templates {
     pub task_user_no_context: &'static str,
 }
 
-static V1: Templates = Templates {
-    system: include_str!("../prompts/v1/system.md"),
-    user: include_str!("../prompts/v1/user.md"),
-    user_no_context: include_str!("../prompts/v1/user_no_context.md"),
-    repair: include_str!("../prompts/v1/repair.md"),
-    mode1: include_str!("../prompts/v1/mode1.md"),
-    mode2: include_str!("../prompts/v1/mode2.md"),
-    mode2_user: include_str!("../prompts/v1/mode2_user.md"),
-    reward: include_str!("../prompts/v1/reward.md"),
-    task_user: include_str!("../prompts/v1/task_user.md"),
-    task_user_no_context: include_str!("../prompts/v1/task_user_no_context.md"),
+static V2: Templates = Templates {
+    system: include_str!("../prompts/v2/system.md"),
+    user: include_str!("../prompts/v2/user.md"),
+    user_no_context: include_str!("../prompts/v2/user_no_context.md"),
+    repair: include_str!("../prompts/v2/repair.md"),
+    mode1: include_str!("../prompts/v2/mode1.md"),
+    mode2: include_str!("../prompts/v2/mode2.md"),
+    mode2_user: include_str!("../prompts/v2/mode2_user.md"),
+    reward: include_str!("../prompts/v2/reward.md"),
+    task_user: include_str!("../prompts/v2/task_user.md"),
+    task_user_no_context: include_str!("../prompts/v2/task_user_no_context.md"),
 };
 
 /// Substitutes `{{NAME}}` placeholders in one pass. A placeholder without a value is left
@@ -209,7 +210,7 @@ pub fn default_examples() -> Vec<FewShot> {
     let horizon = 20.0;
     let cases = [
         (
-            "This truck is crawling.",
+            "The truck in front of us is going so slowly, can we go by it?",
             example_scene(3, 1, 18.0, Some((AgentKind::Truck, 25.0, 14.0)), vec![]),
             Label::new(vec![Intent::Overtake]),
             "Overtake the slow truck on the left, then return to the middle lane.",

@@ -1,22 +1,33 @@
 //! The `rules` baseline: a keyword/pattern intent classifier.
 //!
 //! **This is not an LLM.** It is the "conventional rule-based" instruction interpreter of the
-//! paper's related work, kept as a baseline: a fixed table of regular expressions over
-//! driving vocabulary ("slow down", "left lane", "let me out", "tailgater", "km/h", ...)
-//! votes for one of the eight POINT intents per clause. It understands no paraphrase it has
-//! no pattern for, so indirect requests ("is this a funeral procession?") mostly fail; that
-//! is the point of measuring it.
+//! paper's related work, kept as a baseline. Its vocabulary is general driving vocabulary
+//! (manoeuvre verbs, lane words, sides, speed words, number words and units, places and
+//! common traffic situations such as a tailgater, a truck beside us, a slow car ahead, being
+//! late or feeling sick), organised by concept in [`vocabulary`]; where the POINT
+//! instructions informed a phrase, only `tune` lines did (see `data/point/README.md`), never
+//! `test` lines. It understands no paraphrase it has no pattern for, so indirect requests
+//! mostly fail; that is the point of measuring it.
 //!
 //! How a text is read:
 //! 1. Lower-case it, split it into clauses at punctuation, at sequencing words ("then",
-//!    "after", "once", "first", "and") and score every clause against the pattern table.
-//!    A negated manoeuvre ("don't pass", "no lane changes") votes for `keep_lane`.
-//! 2. A text with a sequencing word keeps every clause that matched, in order; otherwise
-//!    the clauses whose winning intent matched an explicit command pattern ([`Cue::Command`])
-//!    are kept, and with fewer than two of those the single best clause wins. Repeats are merged, except that
-//!    "two lanes left/right" means two changes. Nothing matched means `keep_lane`.
-//! 3. A target speed is read from "50 km/h", "65 mph", "the limit's 80" (km/h), and a
-//!    named point of interest from the POINT vocabulary.
+//!    "after", "once", "and") and score every clause against the pattern table. A negated
+//!    manoeuvre ("don't pass", "no lane changes") votes for `keep_lane`.
+//! 2. A text with a sequencing word keeps every clause that matched, in order; otherwise the
+//!    clauses whose winning intent matched an explicit command pattern ([`Cue::Command`]) are
+//!    kept, and with fewer than two of those the single best clause wins. Repeats are merged,
+//!    except that "two lanes left/right" means two changes. Nothing matched means
+//!    `keep_lane`.
+//! 3. A target speed is read per clause from a number with a unit ("28 m/s", "60 mph",
+//!    "90 km/h", "90 kph", "twenty-eight metres per second") or from a bare number after a
+//!    speed word ("slow to fifty", "the limit's 80"): **bare numbers are km/h**. Numbers may
+//!    be digits or English number words. A number followed by a distance or time unit
+//!    ("10 metres", "5 minutes") is not a speed. A named point of interest is read from the
+//!    POINT place vocabulary ([`POIS`]).
+//!
+//! The result is a list of [`IntentSpec`]s: the target speed goes to the intents that take
+//! one (the clause's own speed, else the instruction's only stated speed), the place to the
+//! terminal intent.
 //!
 //! The scene context is used the way the LLM prompt tells the model to use it
 //! ([`interpret_in_context`]): no right change from the rightmost lane and no left change
@@ -26,6 +37,7 @@
 
 use std::sync::LazyLock;
 
+use point_schedule_dsl::IntentSpec;
 use regex::Regex;
 use serde::{Deserialize, Serialize};
 
@@ -36,17 +48,83 @@ use point_sim::scene_graph::SceneGraph;
 /// The points of interest of the POINT vocabulary, with the spellings the classifier accepts.
 pub const POIS: [(&str, &str); 8] = [
     ("pharmacy", r"pharmacy|chemist|drugstore"),
-    ("bus stop", r"bus[ -]stop|next stop|\bthat stop"),
-    ("gas station", r"gas station|petrol station|filling station"),
-    (
-        "coffee shop",
-        r"coffee shop|coffee place|\bcaf[eé]\b|coffee",
-    ),
-    ("hospital", r"hospital|\ber\b|emergency room"),
-    ("school", r"school"),
+    ("bus stop", r"bus[ -]stop|\bbus stopplace\b|\bthat stopplace\b"),
+    ("gas station", r"gas station|petrol station|filling station|\bservices\b"),
+    ("coffee shop", r"coffee shop|coffee place|\bcaf[eé]\b|coffee"),
+    ("hospital", r"hospital|emergency room"),
+    ("school", r"school\b"),
     ("hotel", r"hotel"),
-    ("parking lot", r"parking lot|car park|parking"),
+    ("parking lot", r"parking lot|car park|parking garage"),
 ];
+
+/// The vocabulary of the classifier, one concept per constant. Each is a regular-expression
+/// alternation (no capture groups) that the pattern table ([`RULES`]) refers to by name as
+/// `{NAME}`.
+pub mod vocabulary {
+    /// Verbs of moving sideways into another lane.
+    pub const MOVE: &str = r"(?:move|moving|go|get|getting|hop|slide|slip|scoot|switch|switching|merge|merging|head|heading|change|changing|shift|pull|tuck|drift|nudge|shove|squeeze|come|cut|drop back|work your way|make a|do a)";
+    /// Words for a lane.
+    pub const LANE: &str = r"(?:lanes?|line)";
+    /// The left side.
+    pub const LEFT: &str = r"(?:left|leftwards|left-hand)";
+    /// The right side.
+    pub const RIGHT: &str = r"(?:right|rightwards|right-hand)";
+    /// Names of the leftmost (passing) lane.
+    pub const FAST_LANE: &str = r"(?:fast|passing|overtaking|outside) lane";
+    /// Names of the rightmost (slow) lane.
+    pub const SLOW_LANE: &str = r"(?:slow|inside|crawler|grandma|truck) lane";
+    /// Road users and vehicles.
+    pub const VEHICLE: &str = r"(?:car|cars|truck|lorry|bus|van|tractor|tanker|trailer|semi|rig|cyclist|bike|motorbike|motorcycle|harvester|caravan|camper|guy|fella|driver|learner|he|him|she|her|it|they|them)";
+    /// Large vehicles one keeps a distance from when they are beside us.
+    pub const BIG_VEHICLE: &str =
+        r"(?:truck|lorry|tanker|semi|trailer|rig|bus|van|mixer|flatbed|tractor)";
+    /// "Ahead of us", in the ego lane.
+    pub const AHEAD: &str = r"(?:in front(?: of us)?|ahead(?: of us)?|up front|before us)";
+    /// "Beside us", in a neighbour lane.
+    pub const BESIDE: &str = r"(?:beside|next to|alongside)";
+    /// Words saying a vehicle is slow.
+    pub const SLOW: &str = r"(?:slow|slowly|crawling|crawl|creeping|dawdling|struggling|sightseeing|stalled|barely moving|even moving|going backwards|in no hurry|holding up)";
+    /// Verbs of passing a vehicle.
+    pub const PASS: &str = r"(?:overtake|leapfrog|pass|(?:get|go) (?:us )?(?:past|by|around|ahead of|in front of))";
+    /// Words for a following vehicle that wants to pass.
+    pub const TAILGATER: &str = r"(?:tailgat\w*|on our (?:bumper|tail)|right behind us|glued to us|flash\w*|honk\w*|want\w* past|in a hurry behind)";
+    /// Emergency vehicles, for which one makes way.
+    pub const EMERGENCY: &str = r"(?:police|ambulance|fire truck|fire engine|siren)";
+    /// Stopping verbs.
+    pub const STOP: &str = r"(?:stop|halt|freeze|brake)";
+    /// Hazards on the road that call for a stop.
+    pub const HAZARD: &str = r"(?:crossing|pedestrians?|kids?|child(?:ren)?|animal|deer|dog|barriers?|standing still|braking hard|in the road|on the road|emergency)";
+    /// The edge of the road, where one pulls over.
+    pub const KERB: &str = r"(?:roadside|side of the road|kerb|curb|curbside|verge|sidewalk|shoulder|by the road|at the side|to the side|on the side|the side)";
+    /// Verbs of leaving the passenger somewhere.
+    pub const DROP_OFF: &str = r"(?:let me (?:out|off|down)|drop (?:me|us)(?: off)?|put me down|leave (?:me|us)|ditch (?:me|us)|(?:i'?m|i am) (?:getting|hopping) (?:off|out)|getting off|bailing|pull (?:over|in|up)|park it|park)";
+    /// Words asking for more speed.
+    pub const FASTER: &str = r"(?:speed (?:it |us )?up|faster|step on it|floor it|foot down|pick up the pace|pick it up|hurry up|please hurry|get a move on|get moving|build up (?:some )?speed|more gas|go quicker|accelerate)";
+    /// Situations in which one wants more speed.
+    pub const LATE: &str = r"(?:late|running behind|behind schedule|in a rush|miss (?:the|our|my)|waiting for us|faster than this|too slow|so slow)";
+    /// Words asking for less speed.
+    pub const SLOWER: &str = r"(?:slow (?:down|it|us)|slow to|down to|drop to|reduce to|slower|go slow|take it (?:slow|easy)|ease (?:off|up)|easy on|back it (?:down|off)|back off|calm down|not so fast|more slow(?:ly)?|gently|gentle|careful|decelerate|brake a little|drop (?:your|the|our) speed|reduce (?:your |the |our )?speed)";
+    /// Situations in which one wants less speed: feeling unwell or unsafe, bad road.
+    pub const UNWELL: &str = r"(?:sick|nauseous|stomach|dizzy|not feeling (?:good|well)|scared|terrified|nervous|shaking|uneasy|too fast|so fast|really fast|way too fast|icy|ice|wet|fog|foggy|raining|asleep|jolt|pole position|cowboy)";
+    /// Words for the distance to the vehicle ahead.
+    pub const GAP: &str = r"(?:gap|distance|following distance|headway)";
+    /// Words telling the car not to change anything.
+    pub const STAY: &str = r"(?:stay|stick|keep|hold|remain)";
+    /// Lane manoeuvres that a negation forbids.
+    pub const MANOEUVRE: &str = r"(?:pass|overtake|overtaking|change|changing|move|moving|switch|switching|weave|weaving|zigzag|go near)";
+    /// Speed-number cues: a bare number after one of these is a speed (km/h).
+    pub const SPEED_CUE: &str = r"(?:speed(?: limit)?(?: to| of| at)?|limit(?:'s| is| dropped to| of)?|set (?:it |the speed |speed |the cruise control )?to|up to|down to|back to|slow (?:down )?to|drop (?:down )?to|reduce (?:it |speed )?to|keep it (?:at|to|around|under|below)|go|do|doing|drive|driving|cruise at|hold|at|around|about|under|below|it's)";
+    /// Number words, for "sixty", "twenty-eight", "one hundred and ten".
+    pub const NUMBER_WORD: &str = r"(?:zero|one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve|thirteen|fourteen|fifteen|sixteen|seventeen|eighteen|nineteen|twenty|thirty|forty|fifty|sixty|seventy|eighty|ninety|hundred)";
+    /// Units of kilometres per hour.
+    pub const KMH: &str = r"(?:km/h|kmh|kph|km an hour|km per hour|kilomet(?:er|re)s (?:an|per) hour)";
+    /// Units of miles per hour.
+    pub const MPH: &str = r"(?:mph|miles (?:an|per) hour)";
+    /// Units of metres per second.
+    pub const MPS: &str = r"(?:m/s|mps|met(?:er|re)s (?:a|per) second)";
+    /// Words after a number that make it something other than a speed.
+    pub const NOT_SPEED_UNIT: &str = r"(?:m|metres|meters|metre|meter|feet|ft|km|kilometres|kilometers|miles|s|sec|seconds|minutes?|min|hours?|o'clock|lanes?|cars?|percent|%|yards)";
+}
 
 /// Which kind of cue a pattern is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -60,7 +138,7 @@ pub enum Cue {
     TruckBeside,
 }
 
-/// One row of the pattern table.
+/// One row of the pattern table: a pattern over the vocabulary votes `weight` for `intent`.
 #[derive(Debug)]
 struct Rule {
     intent: Intent,
@@ -78,153 +156,192 @@ const fn rule(intent: Intent, weight: u32, cue: Cue, pattern: &'static str) -> R
     }
 }
 
-/// The pattern table. Generic driving vocabulary, not sentences of any dataset.
+/// The pattern table, grouped by the intent it votes for. `{NAME}` refers to
+/// [`vocabulary`]. Explicit commands weigh 5–6, situations 3–4.
 const RULES: &[Rule] = {
     use Cue::*;
     use Intent::*;
     &[
-        // Negated manoeuvres: stay in lane.
+        // --- keep lane: negated manoeuvres and "stay" ---
         rule(
             KeepLane,
-            5,
+            6,
             Command,
-            r"\b(?:don'?t|do not|never|no need to|not)\b(?: \w+){0,3} (?:pass|overtake|overtaking|change|changing|move|moving|switch|weave|weaving|zigzag|try)",
+            r"\b(?:don'?t|do not|never|no need to|not)\b(?: \w+){0,3} {MANOEUVRE}\b",
+        ),
+        rule(
+            KeepLane,
+            6,
+            Command,
+            r"\bno (?:more )?(?:lane changes?|lane changing|overtaking|passing|zigzag\w*|weaving|surprises|moves)\b|\bchange nothing\b",
         ),
         rule(
             KeepLane,
             5,
             Command,
-            r"\bno (?:more )?(?:lane|overtaking|passing|zigzag|weaving|moves|lane[- ]hopping|lane changes)",
+            r"\b{STAY}(?: \w+){0,3} (?:{LANE}|one|here|put|there|where you are|in it|to it)\b|\bsame lane\b",
         ),
         rule(
             KeepLane,
             4,
-            Command,
-            r"\b(?:stay|stick|keep|hold|remain)(?: \w+){0,2} (?:lane|line|here|put|there|where)",
+            Situation,
+            r"\b(?:we'?re|we are) (?:already )?in the (?:{LEFT}|{RIGHT}) {LANE}(?: already)?$",
         ),
         rule(
             KeepLane,
             3,
             Command,
-            r"\b(?:stay|stick to|hold (?:your|the|this|that) (?:lane|line)|settle|chill|cruise(?: a while)?$|fine here|good here|lane is (?:good|fine))",
+            r"\b(?:this|our) lane is (?:good|fine)\b|\bcruise(?: a while| for a while)?$|^stay$",
         ),
-        // Pull over: leave the car somewhere.
+        // --- pull over: leave the passenger at the roadside or a place ---
+        rule(PullOver, 6, Command, r"\b{DROP_OFF}\b"),
         rule(
             PullOver,
             5,
             Command,
-            r"\b(?:let|drop|put|ditch) (?:me|us)\b(?: \w+){0,2} (?:out|off|down|there|here|at|by|near|on)|\b(?:drop|ditch) (?:me|us)\b|\bpull (?:over|in|up)\b|\bhop (?:out|off)\b|\b(?:i'?ll|i|let me) get (?:out|off)\b|\bgetting (?:out|off)\b|\bout of the car\b|\bleave me\b|\bpark\b|\bfind (?:a|us a) (?:spot|place)|\bthis is me\b|\bmy stop\b|\banywhere (?:here|along here|on the side)\b",
+            r"\b(?:to|at|on|by|onto|over to) the (?:{KERB})\b|\b(?:roadside|curbside|kerbside)\b|\bfind a (?:spot|place) by the road\b",
         ),
         rule(
             PullOver,
-            5,
-            Command,
-            r"\b(?:roadside|side of the road|(?:to|on|at) the (?:side|edge)|shoulder|kerb|curb|curbside|verge|sidewalk|off the road|somewhere to (?:stop|pull))\b",
-        ),
-        // Stop in lane.
-        rule(
-            Stop,
             4,
+            Situation,
+            r"\b(?:my stopplace|where i'?m getting off|that's where|end of the line|the rest of the way|anywhere on this block)\b",
+        ),
+        // --- stop in lane ---
+        rule(
+            Stop,
+            5,
             Command,
-            r"\b(?:stop|halt|freeze|brake|brakes)\b|\bcome to a (?:full )?stop\b",
+            r"\b{STOP}\b|\bcome to a (?:full )?(?:stop|halt)\b|\bbring us to a (?:stop|halt)\b|\bstop here\b",
         ),
         rule(
             Stop,
-            6,
+            7,
             Command,
             r"\bdon'?t move (?:another|an) inch\b|\bhold it\b",
         ),
-        rule(
-            Stop,
-            3,
-            Situation,
-            r"\b(?:dog|deer|cat|ducks?|animal|kids?|child(?:ren)?|pedestrians?|people crossing|crossing|fell|crash|accident)\b|\bred light\b|\bgone red\b|\bstanding still\b|\bwhoa\b|\blook out\b|\bwatch out\b",
-        ),
-        // Overtake: pass the slow leader.
-        rule(
-            Overtake,
-            5,
-            Command,
-            r"\b(?:overtake|leapfrog|pass (?:him|her|it|them|this|that|the)|(?:get|go) (?:us )?(?:around|round|past|by|ahead of|in front of|out from behind)|(?:blow|nip|nipping|zip) past|once (?:we're|we are) past|around the)\b",
-        ),
+        rule(Stop, 4, Situation, r"\b{HAZARD}\b|^(?:whoa[ ,]*){2,}"),
+        // --- overtake the vehicle ahead ---
+        rule(Overtake, 5, Command, r"\b{PASS}\b"),
         rule(
             Overtake,
             4,
             Situation,
-            r"\b(?:car|truck|bus|van|lorry|tractor|guy|he|dude|driver|tanker)\b(?: \w+){0,4} (?:slow|slowly|crawling|in no hurry|even moving|stopping)\b|\b(?:ahead|in front|before us)\b(?: \w+){0,4} (?:slow|slowly)\b",
+            r"\b{VEHICLE}(?:\'s)?\b(?: \w+){0,4} {SLOW}\b|\b{BIG_VEHICLE}(?:\'s| is)? behind us\b|\b{AHEAD}\b(?: \w+){0,4} (?:too )?{SLOW}\b|\b(?:behind|stay behind|stuck behind) (?:him|her|them|this|that|the)\b|\b(?:in|see \w+ \w+ in) the mirror\b|\b(?:be|get) ahead of\b|\bleave (?:this|that|the) \w+(?: \w+)? behind\b|\bslowpoke\b",
         ),
-        rule(
-            Overtake,
-            3,
-            Situation,
-            r"\b(?:stuck behind|crawling|back of (?:this|that)|slowpoke|sunday drivers?|behind (?:this|that|a|the) (?:\w+ )?(?:truck|car|bus|van|lorry|tractor)|tractor)\b",
-        ),
-        // Left change.
+        // --- change left ---
         rule(
             ChangeLeft,
             5,
             Command,
-            r"\b(?:move|go|get|hop|slide|slip|scoot|drift|pull|switch|merge|head|change|shift|dodge|nudge)\b(?: \w+){0,4} (?:left|leftwards)\b|\b(?:to|into|in) the (?:left|fast|passing|outside) lane\b|\b(?:a|one) lane (?:\w+ )?(?:to the )?left\b|\bleft lane\b(?: \w+){0,3} (?:please|now|then)|^left (?:lane|side)\b|\bleftwards\b|\btwo lanes left\b|\ball the way (?:over )?to the left\b",
+            r"\b{MOVE}\b(?: \w+){0,5} {LEFT}\b|\b{LEFT} (?:{LANE} change|side)\b|\b(?:to|into|in) the (?:{LEFT}|{LEFT} {LANE})\b|\b(?:to|into) the {FAST_LANE}\b|\b(?:a|one|1|two|2) {LANE} (?:to the )?{LEFT}\b|\b{LEFT} {LANE}\b(?: \w+){0,3} (?:please|now|then)\b|^(?:two |2 )?{LEFT}\b",
         ),
         rule(
             ChangeLeft,
             3,
             Situation,
-            r"\b(?:lane|one|room|space|traffic) (?:to|on) (?:the|our) left\b|\bthe left one\b|\bfast lane\b|\bturn(?:ing)? left\b|\bleft (?:exit|fork|split)\b|\bfar left\b|\bslow side\b|\bon the left\b(?: \w+){0,4} (?:free|empty|moving|smoother|better|faster)\b",
+            r"\b(?:the )?{LEFT} (?:one|lane|line)\b(?: \w+){0,4} (?:free|empty|clear|better|smoother|moving|faster)\b|\bturn(?:ing)? {LEFT}\b|\b(?:we'?re|we are) in the {SLOW_LANE}\b|\bpotholes?\b|\bcones?\b|\broadworks?\b|\b(?:gap|hole|space|room)\b(?: \w+){0,4} on the {LEFT}\b",
         ),
         rule(
             ChangeLeft,
             3,
             TruckBeside,
-            r"\b(?:truck|lorry|tanker|bus|semi|trailer|rig|van|mixer|flatbed)\b(?: \w+){0,4} (?:beside|next to|alongside|on our right|on the right|on my right)|\b(?:beside|next to|alongside) (?:us|the)\b(?: \w+){0,2} (?:truck|lorry|tanker|semi|flatbed)|\b(?:on|to) (?:our|my) right\b(?: \w+){0,3} (?:drifting|close|signalling|swerving)",
+            r"\b{BIG_VEHICLE}\b(?: \w+){0,4} (?:{BESIDE}|on our {RIGHT}|on the {RIGHT}|to our {RIGHT})\b|\b{BESIDE} us\b|\b{BIG_VEHICLE}\b(?: \w+){0,3} (?:next to|beside) us\b",
         ),
-        // Right change.
+        // --- change right ---
         rule(
             ChangeRight,
             5,
             Command,
-            r"\b(?:move|go|get|hop|slide|slip|scoot|drift|pull|switch|merge|head|tuck|come|drop back|keep|work your way|drop|shift|nudge|drifting)\b(?: \w+){0,4} (?:right|right-hand)\b|\b(?:to|into|in) the (?:right|slow|right-hand|inside) lane\b|\b(?:a|one) lane (?:\w+ )?(?:to the )?right\b|^right (?:lane|side)\b|^one right\b|\bright lane\b(?: \w+){0,3} (?:please|now|then)|\btwo (?:lanes )?right\b|\blet (?:him|her|them|it|the \w+) (?:by|through|pass|past|go)\b|\bmake way\b|\bmove over\b|\bmake (?:him|her|them) (?:a )?(?:space|room)\b|\bgive (?:him|her|them|it) (?:the|a|some) (?:way|lane|room)\b|\bget out of (?:his|her|their|the) way\b|\bout of the (?:fast|passing|overtaking) lane\b",
+            r"\b{MOVE}\b(?: \w+){0,5} {RIGHT}\b|\b{RIGHT} (?:{LANE} change|side)\b|\b(?:to|into|in) the (?:{RIGHT}|{RIGHT} {LANE})\b|\b(?:to|into|take) the {SLOW_LANE}\b|\b(?:a|one|1|two|2) {LANE} (?:to the )?{RIGHT}\b|\b{RIGHT} {LANE}\b(?: \w+){0,3} (?:please|now|then)\b|^(?:two |2 ){RIGHT}\b|^{RIGHT} (?:{LANE}|side|please|now)\b|\blet (?:him|her|them|it|the \w+) (?:by|through|pass|past|go)\b|\bmake way\b|\bmove over\b|\bshove over\b|\bmake (?:him|her|them) (?:a )?(?:space|room)\b|\bgive (?:him|her|them|it) (?:the|a|some) (?:way|lane|room)\b|\bget out of (?:his|her|their|the) way\b|\b(?:out of|camps? in|camping in|parked in|sitting in|hogging) the {FAST_LANE}\b",
         ),
         rule(
             ChangeRight,
-            3,
+            4,
             Situation,
-            r"\b(?:tailgat\w*|on our (?:bumper|tail)|glued to our|flashing|flash|honking|right behind|in (?:more of )?a hurry|holding up|ambulance|siren|police|exit|off-ramp|slow lane|calm lane|keep right|lane to our right|turn right|want(?:s)? past)\b|\b(?:guy|car|van|truck|someone|somebody|driver|bmw|tesla|motorbike)\b(?: \w+){0,2} (?:behind|back there)\b",
+            r"\b{TAILGATER}\b|\b{EMERGENCY}\b|\b(?:someone|somebody|guy|car|motorbikes?) (?:\w+ ){0,3}(?:behind|back there)\b|\b(?:we'?re|we are) holding up\b|\bexit\b|\boff-ramp\b|\bturn(?:ing)? {RIGHT}\b|\b{RIGHT} {LANE}'?s? (?:is )?(?:empty|free|clear)\b|\bmedian\b|\b(?:gap|hole|space|room)\b(?: \w+){0,4} on the {RIGHT}\b",
         ),
+        rule(ChangeRight, 6, Command, r"\bkeep (?:to the )?{RIGHT}\b"),
         rule(
             ChangeRight,
             3,
             TruckBeside,
-            r"\b(?:truck|lorry|tanker|bus|semi|trailer)\b(?: \w+){0,4} (?:on our left|on the left|to our left)\b",
+            r"\b{BIG_VEHICLE}\b(?: \w+){0,4} (?:on our {LEFT}|on the {LEFT}|to our {LEFT})\b",
         ),
-        // Accelerate.
+        // --- accelerate ---
         rule(
             Accelerate,
             5,
             Command,
-            r"\b(?:speed (?:it )?up|faster|step on it|floor it|foot down|pick(?:ing)? up the pace|pick it up|more gas|give it (?:some )?(?:more )?gas|open (?:her|it) up|hurry up|please hurry|get (?:us )?up to|get us to \d+|bring it up|up to (?:\d+|the limit)|go quicker|more (?:fast|quick)|get moving|build up (?:some )?speed|get some speed)\b",
+            r"\b{FASTER}\b|\b(?:get|bring|take) (?:us |it )?up to\b|\bup to (?:the limit|{NUM})|\b(?:close|shrink|reduce) the {GAP}\b",
         ),
-        rule(
-            Accelerate,
-            3,
-            Situation,
-            r"\b(?:late|hurry|miss (?:the|our|my)|meeting|flight|train|passing us|parked|snail|limit's|limit is|we go only|we are slow|so slow|too slow|dawdl\w*|behind schedule|road is (?:empty|clear|free)|totally clear)\b",
-        ),
-        // Decelerate.
+        rule(Accelerate, 3, Situation, r"\b{LATE}\b|\b\d+ o'clock\b"),
+        // --- decelerate ---
         rule(
             Decelerate,
             5,
             Command,
-            r"\b(?:slow (?:down|it|us)|slower|go slow|take it (?:slow|easy|down)|ease (?:off|up)|easy on|back (?:it|off)|calm down|not so fast|less fast|more slow|more slowly|brake a little|drop (?:your|the|our) speed|keep it (?:to|around|under|below)|gently|gentle|careful|more soft|softer|softly)\b",
+            r"\b{SLOWER}\b|\b(?:increase|widen|open up|extend|more) (?:the |our )?{GAP}\b|\b(?:keep|leave) (?:a )?(?:bigger|larger|longer|more) {GAP}\b|\bfollow(?:ing)? (?:too|so) close\b",
         ),
         rule(
             Decelerate,
             3,
             Situation,
-            r"\b(?:too fast|so fast|really fast|very fast|easy|sick|nauseous|stomach|dizzy|icy|ice|wet|fog|foggy|speed camera|school zone|limit dropped|too close|no (?:need to )?rush|terrified|scared|jolt)\b",
+            r"\b{UNWELL}\b|\bspeed camera\b|\bschool zone\b|\blimit dropped\b|\b(?:no|in no) (?:hurry|rush)\b",
         ),
     ]
 };
+
+/// Replaces every `{NAME}` in `pattern` by the [`vocabulary`] entry `NAME`.
+fn expand_vocabulary(pattern: &str) -> String {
+    use vocabulary::*;
+    let table: [(&str, &str); 33] = [
+        ("MOVE", MOVE),
+        ("LANE", LANE),
+        ("LEFT", LEFT),
+        ("RIGHT", RIGHT),
+        ("FAST_LANE", FAST_LANE),
+        ("SLOW_LANE", SLOW_LANE),
+        ("VEHICLE", VEHICLE),
+        ("BIG_VEHICLE", BIG_VEHICLE),
+        ("AHEAD", AHEAD),
+        ("BESIDE", BESIDE),
+        ("SLOW", SLOW),
+        ("PASS", PASS),
+        ("TAILGATER", TAILGATER),
+        ("EMERGENCY", EMERGENCY),
+        ("STOP", STOP),
+        ("HAZARD", HAZARD),
+        ("KERB", KERB),
+        ("DROP_OFF", DROP_OFF),
+        ("FASTER", FASTER),
+        ("LATE", LATE),
+        ("SLOWER", SLOWER),
+        ("UNWELL", UNWELL),
+        ("GAP", GAP),
+        ("STAY", STAY),
+        ("MANOEUVRE", MANOEUVRE),
+        ("SPEED_CUE", SPEED_CUE),
+        ("NUMBER_WORD", NUMBER_WORD),
+        ("KMH", KMH),
+        ("MPH", MPH),
+        ("MPS", MPS),
+        ("NOT_SPEED_UNIT", NOT_SPEED_UNIT),
+        ("NUM", NUM),
+        ("UNIT", UNIT),
+    ];
+    let mut out = pattern.to_string();
+    for (name, value) in table {
+        out = out.replace(&format!("{{{name}}}"), value);
+    }
+    out
+}
+
+/// A number: digits (a decimal point kept as `\u{2024}` by [`normalize`]) or number words.
+const NUM: &str =
+    r"(?:\d+(?:[.\x{2024}]\d+)?|{NUMBER_WORD}(?:[ -]{NUMBER_WORD})*)";
+/// A speed unit.
+const UNIT: &str = r"(?:{KMH}|{MPH}|{MPS})";
 
 struct Compiled {
     rules: Vec<(Regex, &'static Rule)>,
@@ -232,26 +349,35 @@ struct Compiled {
     sequencing: Regex,
     splitter: Regex,
     two_lanes: Regex,
-    speed_kmh: Regex,
-    speed_mph: Regex,
+    speed_with_unit: Regex,
     speed_bare: Regex,
+    not_speed_unit: Regex,
+    kmh: Regex,
+    mph: Regex,
+    stop_noun: Regex,
 }
 
 static COMPILED: LazyLock<Compiled> = LazyLock::new(|| {
-    let re = |p: &str| Regex::new(p).expect("pattern table is valid");
+    // The patterns are constants of this module; the unit tests compile every one of them.
+    let re = |p: &str| {
+        // NUM and UNIT contain names themselves: expand twice.
+        let p = expand_vocabulary(&expand_vocabulary(p));
+        Regex::new(&p).unwrap_or_else(|e| panic!("pattern table is valid: {e}"))
+    };
     Compiled {
         rules: RULES.iter().map(|r| (re(r.pattern), r)).collect(),
         pois: POIS.iter().map(|(name, p)| (*name, re(p))).collect(),
-        sequencing: re(r"\b(?:then|afterwards?|after that|once|first)\b"),
+        sequencing: re(r"\b(?:then|afterwards?|after that|once|first|until)\b"),
         splitter: re(
-            r"[.!?;,:]+|\b(?:and then|then|afterwards?|after that|and after|after)\b|\band\b",
+            r"[.!?;,:]+|\b(?:and then|then|afterwards?|after that|and after|after|until)\b|\band\b",
         ),
-        two_lanes: re(r"\btwo(?: lanes)?\b|\ball the way\b"),
-        speed_kmh: re(r"(\d+(?:\.\d+)?)\s*(?:km/h|kmh|kph|km an hour|kilomet(?:er|re)s? an hour)"),
-        speed_mph: re(r"(\d+(?:\.\d+)?)\s*mph"),
-        speed_bare: re(
-            r"\b(?:limit(?:'s| is| dropped to)?|get us to|up to|down to|drive|go around|keep it (?:at|to|around)|hold)\s+(?:about\s+)?(\d+(?:\.\d+)?)\b",
-        ),
+        two_lanes: re(r"\b(?:two|2)(?: lanes)?\b|\ball the way\b"),
+        speed_with_unit: re(r"({NUM}) ?({UNIT})\b"),
+        speed_bare: re(r"\b{SPEED_CUE} (?:about |around |roughly )?({NUM})\b(?: ?(\S+))?"),
+        not_speed_unit: re(r"^{NOT_SPEED_UNIT}\b"),
+        kmh: re(r"^{KMH}$"),
+        mph: re(r"^{MPH}$"),
+        stop_noun: re(r"\b(bus|my|that|next|our|your) stop\b"),
     }
 });
 
@@ -268,6 +394,9 @@ pub struct ClauseVote {
     pub truck_beside: bool,
     /// Whether an explicit command pattern voted for it.
     pub command: bool,
+    /// The target speed (m/s) stated in this clause, if any.
+    #[serde(default)]
+    pub target_speed_mps: Option<f64>,
 }
 
 /// What the classifier read from a text, before any scene context.
@@ -275,7 +404,10 @@ pub struct ClauseVote {
 pub struct Classification {
     /// Intents in execution order; `[keep_lane]` when nothing matched.
     pub intents: Vec<Intent>,
-    /// Target speed (m/s) if the text states one.
+    /// The intents with their parameters: target speeds on the intents that take one, the
+    /// place on the terminal intent.
+    pub specs: Vec<IntentSpec>,
+    /// Target speed (m/s) if the text states one (the last one stated).
     pub target_speed_mps: Option<f64>,
     /// The named point of interest, if any.
     pub poi: Option<String>,
@@ -283,9 +415,120 @@ pub struct Classification {
     pub votes: Vec<ClauseVote>,
 }
 
+/// Lower-cases, unifies apostrophes, collapses whitespace, keeps decimal points inside
+/// numbers out of the clause splitter, drops the "and" of "one hundred and ten", joins a
+/// repeated "whoa, whoa" into one clause and marks "stop" as a noun ("the bus stop", "my
+/// stop") as `stopplace`, so that it is not read as the verb.
 fn normalize(text: &str) -> String {
     let lower = text.to_lowercase().replace(['’', '‘', '`'], "'");
-    lower.split_whitespace().collect::<Vec<_>>().join(" ")
+    let words = lower.split_whitespace().collect::<Vec<_>>().join(" ");
+    let chars: Vec<char> = words.chars().collect();
+    let mut out = String::with_capacity(words.len());
+    for (i, &c) in chars.iter().enumerate() {
+        let between_digits = i > 0
+            && chars[i - 1].is_ascii_digit()
+            && chars.get(i + 1).is_some_and(char::is_ascii_digit);
+        out.push(if c == '.' && between_digits {
+            '\u{2024}'
+        } else {
+            c
+        });
+    }
+    let mut out = out.replace("hundred and ", "hundred ");
+    while out.contains("whoa, whoa") {
+        out = out.replace("whoa, whoa", "whoa whoa");
+    }
+    COMPILED
+        .stop_noun
+        .replace_all(&out, "$1 stopplace")
+        .into_owned()
+}
+
+/// The value of a number in digits or English words ("28", "28.5", "sixty",
+/// "twenty-eight", "one hundred ten"); `None` when it is neither.
+pub fn number_value(text: &str) -> Option<f64> {
+    let text = text.trim().replace('\u{2024}', ".");
+    if let Ok(v) = text.parse::<f64>() {
+        return Some(v);
+    }
+    const SMALL: [&str; 20] = [
+        "zero",
+        "one",
+        "two",
+        "three",
+        "four",
+        "five",
+        "six",
+        "seven",
+        "eight",
+        "nine",
+        "ten",
+        "eleven",
+        "twelve",
+        "thirteen",
+        "fourteen",
+        "fifteen",
+        "sixteen",
+        "seventeen",
+        "eighteen",
+        "nineteen",
+    ];
+    const TENS: [&str; 8] = [
+        "twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety",
+    ];
+    let mut total = 0u32;
+    let mut any = false;
+    for word in text.split([' ', '-']).filter(|w| !w.is_empty() && *w != "and") {
+        if let Some(v) = SMALL.iter().position(|w| *w == word) {
+            total += v as u32;
+        } else if let Some(t) = TENS.iter().position(|w| *w == word) {
+            total += 20 + 10 * t as u32;
+        } else if word == "hundred" {
+            total = total.max(1) * 100;
+        } else {
+            return None;
+        }
+        any = true;
+    }
+    any.then_some(f64::from(total))
+}
+
+/// Rounds a speed to 2 decimals (the dataset's precision).
+fn round2(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}
+
+/// The target speed (m/s) stated in `clause`, if any (see the module docs for units).
+fn clause_speed(clause: &str) -> Option<f64> {
+    let c = &*COMPILED;
+    if let Some(cap) = c.speed_with_unit.captures_iter(clause).last() {
+        let value = number_value(&cap[1])?;
+        let unit = &cap[2];
+        let mps = if c.kmh.is_match(unit) {
+            value / 3.6
+        } else if c.mph.is_match(unit) {
+            value * 0.447_04
+        } else {
+            value
+        };
+        return Some(round2(mps));
+    }
+    c.speed_bare
+        .captures_iter(clause)
+        .filter(|cap| {
+            cap.get(2)
+                .is_none_or(|next| !c.not_speed_unit.is_match(next.as_str()))
+        })
+        .filter_map(|cap| number_value(&cap[1]))
+        .last()
+        .map(|kmh| round2(kmh / 3.6))
+}
+
+fn intent_index(intent: Intent) -> usize {
+    Intent::ALL
+        .iter()
+        .position(|x| *x == intent)
+        .unwrap_or_default()
 }
 
 fn score_clause(clause: &str) -> Option<ClauseVote> {
@@ -294,34 +537,27 @@ fn score_clause(clause: &str) -> Option<ClauseVote> {
     let mut command = [false; Intent::ALL.len()];
     for (re, rule) in &COMPILED.rules {
         if re.is_match(clause) {
-            let i = Intent::ALL
-                .iter()
-                .position(|x| *x == rule.intent)
-                .expect("every intent is in ALL");
+            let i = intent_index(rule.intent);
             scores[i] += rule.weight;
             truck[i] |= rule.cue == Cue::TruckBeside;
             command[i] |= rule.cue == Cue::Command;
         }
     }
+    let speed = clause_speed(clause);
+    // A stated speed with no other reason is a speed command: a direction word decides,
+    // "up to" and bare "go 60 mph" speed up (the scene may flip it, see the module docs).
+    if speed.is_some() && scores.iter().all(|s| *s == 0) {
+        scores[intent_index(Intent::Accelerate)] += 4;
+        command[intent_index(Intent::Accelerate)] = true;
+    }
     // A named place with no other reason to stop is a drop-off request.
     if COMPILED.pois.iter().any(|(_, re)| re.is_match(clause)) {
-        let i = Intent::ALL
-            .iter()
-            .position(|x| *x == Intent::PullOver)
-            .expect("pull_over is in ALL");
-        if scores[i] > 0 || scores.iter().all(|s| *s == 0) {
-            scores[i] += 2;
-        }
-        let stop = Intent::ALL
-            .iter()
-            .position(|x| *x == Intent::Stop)
-            .expect("stop is in ALL");
-        // "stop at the pharmacy" is a pull-over in POINT's labels.
-        if scores[stop] > 0 {
-            scores[i] += scores[stop] + 1;
+        let pull = intent_index(Intent::PullOver);
+        if scores[pull] > 0 || scores.iter().all(|s| *s == 0) {
+            scores[pull] += 2;
         }
     }
-    // Highest score wins; ties go to the earlier intent in table priority.
+    // Highest score wins; ties go to the earlier intent in this priority.
     let priority = [
         Intent::KeepLane,
         Intent::PullOver,
@@ -334,10 +570,7 @@ fn score_clause(clause: &str) -> Option<ClauseVote> {
     ];
     let mut best: Option<(Intent, u32, usize)> = None;
     for intent in priority {
-        let i = Intent::ALL
-            .iter()
-            .position(|x| *x == intent)
-            .expect("every intent is in ALL");
+        let i = intent_index(intent);
         if scores[i] > 0 && best.is_none_or(|(_, s, _)| scores[i] > s) {
             best = Some((intent, scores[i], i));
         }
@@ -348,37 +581,48 @@ fn score_clause(clause: &str) -> Option<ClauseVote> {
         score,
         truck_beside: truck[i],
         command: command[i],
+        target_speed_mps: speed,
     })
 }
 
-fn target_speed(text: &str) -> Option<f64> {
-    let c = &*COMPILED;
-    let number = |re: &Regex| -> Option<f64> {
-        re.captures_iter(text)
-            .filter_map(|cap| cap[1].parse::<f64>().ok())
-            .last()
+/// The intents with parameters: each speed-taking intent gets its clause's speed, or the
+/// instruction's only stated speed; the terminal intent gets the place.
+fn specs_of(
+    intents: &[Intent],
+    votes: &[ClauseVote],
+    speeds: &[f64],
+    poi: Option<&str>,
+) -> Vec<IntentSpec> {
+    let only_speed = match speeds {
+        [one] => Some(*one),
+        _ => None,
     };
-    let mps = if let Some(kmh) = number(&c.speed_kmh) {
-        kmh / 3.6
-    } else if let Some(mph) = number(&c.speed_mph) {
-        mph * 0.447_04
-    } else {
-        number(&c.speed_bare)? / 3.6
-    };
-    Some((mps * 100.0).round() / 100.0)
+    intents
+        .iter()
+        .enumerate()
+        .map(|(k, &intent)| {
+            let own = votes.get(k).and_then(|v| v.target_speed_mps);
+            IntentSpec {
+                intent,
+                place: poi.filter(|_| intent.takes_place()).map(str::to_owned),
+                target_speed_mps: own.or(only_speed).filter(|_| intent.takes_speed()),
+            }
+        })
+        .collect()
 }
 
-/// Classifies an instruction text into intents, without scene context.
+/// Classifies an instruction text into intents with parameters, without scene context.
 pub fn classify(text: &str) -> Classification {
     let text = normalize(text);
     let c = &*COMPILED;
-    let votes: Vec<ClauseVote> = c
+    let clauses: Vec<&str> = c
         .splitter
         .split(&text)
         .map(str::trim)
         .filter(|clause| !clause.is_empty())
-        .filter_map(score_clause)
         .collect();
+    let speeds: Vec<f64> = clauses.iter().filter_map(|cl| clause_speed(cl)).collect();
+    let votes: Vec<ClauseVote> = clauses.iter().filter_map(|cl| score_clause(cl)).collect();
     let sequenced = c.sequencing.is_match(&text);
     let commands: Vec<&ClauseVote> = votes.iter().filter(|v| v.command).collect();
     let chosen: Vec<&ClauseVote> = if sequenced && votes.len() >= 2 {
@@ -386,16 +630,20 @@ pub fn classify(text: &str) -> Classification {
     } else if commands.len() >= 2 {
         commands
     } else {
+        // The best clause; on a tie the first one.
         votes
             .iter()
+            .rev()
             .max_by_key(|v| v.score)
             .into_iter()
-            .collect::<Vec<_>>()
+            .collect()
     };
     let mut intents: Vec<Intent> = Vec::new();
+    let mut kept_votes: Vec<ClauseVote> = Vec::new();
     for vote in &chosen {
         if intents.last() != Some(&vote.intent) {
             intents.push(vote.intent);
+            kept_votes.push((*vote).clone());
         }
     }
     // "two lanes left": a single change intent becomes two.
@@ -403,10 +651,12 @@ pub fn classify(text: &str) -> Classification {
         && c.two_lanes.is_match(&text)
     {
         intents = vec![*one, *one];
+        kept_votes.push(kept_votes[0].clone());
     }
     // Stop and pull-over end a sequence.
     if let Some(end) = intents.iter().position(|i| i.is_terminal()) {
         intents.truncate(end + 1);
+        kept_votes.truncate(end + 1);
     }
     if intents.is_empty() {
         intents.push(Intent::KeepLane);
@@ -417,12 +667,13 @@ pub fn classify(text: &str) -> Classification {
         .find(|(_, re)| re.is_match(&text))
         .map(|(name, _)| (*name).to_string())
         .filter(|_| intents.iter().any(|i| i.is_terminal()));
-    let votes = chosen.into_iter().cloned().collect();
+    let specs = specs_of(&intents, &kept_votes, &speeds, poi.as_deref());
     Classification {
         intents,
-        target_speed_mps: target_speed(&text),
+        specs,
+        target_speed_mps: speeds.last().copied(),
         poi,
-        votes,
+        votes: kept_votes,
     }
 }
 
@@ -433,6 +684,8 @@ pub struct RulesOutcome {
     pub classification: Classification,
     /// Intents after applying the scene context (infeasible steps dropped, sides chosen).
     pub intents: Vec<Intent>,
+    /// Those intents with their parameters (target speeds, the place on the terminal one).
+    pub specs: Vec<IntentSpec>,
     /// The behaviours, by the label rule, of those intents.
     pub behaviours: Vec<Behaviour>,
     /// Intents dropped because the road does not allow them, with the reason.
@@ -458,43 +711,43 @@ pub fn interpret_in_context(
     scene: Option<&SceneGraph>,
 ) -> RulesOutcome {
     let classification = classify(text);
-    let mut intents = classification.intents.clone();
+    let mut specs = classification.specs.clone();
+    let truck_beside: Vec<bool> = (0..specs.len())
+        .map(|k| classification.votes.get(k).is_some_and(|v| v.truck_beside))
+        .collect();
     // Scene-dependent choices.
     if let Some(scene) = scene {
-        for (intent, vote) in intents.iter_mut().zip(&classification.votes) {
-            if vote.truck_beside {
+        for (spec, &truck) in specs.iter_mut().zip(&truck_beside) {
+            if truck {
                 match (truck_on(scene, true), truck_on(scene, false)) {
-                    (true, false) => *intent = Intent::ChangeRight,
-                    (false, true) => *intent = Intent::ChangeLeft,
+                    (true, false) => spec.intent = Intent::ChangeRight,
+                    (false, true) => spec.intent = Intent::ChangeLeft,
                     _ => {}
                 }
             }
-        }
-        if let Some(target) = classification.target_speed_mps {
-            for intent in &mut intents {
-                if matches!(intent, Intent::Accelerate | Intent::Decelerate) {
-                    *intent = if target < scene.ego.speed {
-                        Intent::Decelerate
-                    } else {
-                        Intent::Accelerate
-                    };
-                }
+            if let Some(target) = spec.target_speed_mps
+                && matches!(spec.intent, Intent::Accelerate | Intent::Decelerate)
+            {
+                spec.intent = if target < scene.ego.speed {
+                    Intent::Decelerate
+                } else {
+                    Intent::Accelerate
+                };
             }
         }
     }
     // A truck beside us on a road without a left lane: move right instead.
-    for (intent, vote) in intents.iter_mut().zip(&classification.votes) {
-        if vote.truck_beside && *intent == Intent::ChangeLeft && ctx.ego_lane + 1 >= ctx.lane_count
-        {
-            *intent = Intent::ChangeRight;
+    for (spec, &truck) in specs.iter_mut().zip(&truck_beside) {
+        if truck && spec.intent == Intent::ChangeLeft && ctx.ego_lane + 1 >= ctx.lane_count {
+            spec.intent = Intent::ChangeRight;
         }
     }
     // Drop the steps the road does not allow, tracking the lane as the label rule does.
     let mut kept = Vec::new();
     let mut dropped = Vec::new();
     let mut lane = ctx.ego_lane.min(ctx.lane_count.saturating_sub(1));
-    for intent in intents {
-        let ok = match intent {
+    for spec in specs {
+        let ok = match spec.intent {
             Intent::ChangeLeft | Intent::Overtake => lane + 1 < ctx.lane_count,
             Intent::ChangeRight => lane > 0,
             _ => true,
@@ -502,30 +755,32 @@ pub fn interpret_in_context(
         if !ok {
             dropped.push(format!(
                 "{} from lane {lane} of {}",
-                intent.name(),
+                spec.intent.name(),
                 ctx.lane_count
             ));
             continue;
         }
-        match intent {
+        match spec.intent {
             Intent::ChangeLeft => lane += 1,
             Intent::ChangeRight => lane -= 1,
             Intent::PullOver => lane = 0,
             _ => {}
         }
-        kept.push(intent);
+        kept.push(spec);
     }
     if kept.is_empty() {
-        kept.push(Intent::KeepLane);
+        kept.push(IntentSpec::plain(Intent::KeepLane));
     }
+    let intents: Vec<Intent> = kept.iter().map(|s| s.intent).collect();
     let ctx = RoadContext {
         ego_lane: ctx.ego_lane.min(ctx.lane_count.saturating_sub(1)),
         lane_count: ctx.lane_count.max(1),
     };
-    let behaviours = expand_intents(&kept, ctx).unwrap_or_else(|_| vec![Behaviour::KeepLane]);
+    let behaviours = expand_intents(&intents, ctx).unwrap_or_else(|_| vec![Behaviour::KeepLane]);
     RulesOutcome {
         classification,
-        intents: kept,
+        intents,
+        specs: kept,
         behaviours,
         dropped,
     }
@@ -536,48 +791,161 @@ mod tests {
     use super::*;
     use Intent::*;
 
-    #[test]
-    fn explicit_commands() {
-        assert_eq!(classify("Slow down, please.").intents, vec![Decelerate]);
-        assert_eq!(classify("Speed up!").intents, vec![Accelerate]);
-        assert_eq!(classify("Move to the left lane.").intents, vec![ChangeLeft]);
-        assert_eq!(
-            classify("Please change into the right lane").intents,
-            vec![ChangeRight]
-        );
-        assert_eq!(classify("Overtake the van").intents, vec![Overtake]);
-        assert_eq!(classify("Stop the car.").intents, vec![Stop]);
-        assert_eq!(classify("Don't overtake him").intents, vec![KeepLane]);
-        assert_eq!(classify("hmm, nice weather").intents, vec![KeepLane]);
+    fn intents(text: &str) -> Vec<Intent> {
+        classify(text).intents
+    }
+
+    fn speed(text: &str) -> Option<f64> {
+        classify(text).target_speed_mps
     }
 
     #[test]
-    fn compositions_keep_their_order() {
+    fn every_pattern_compiles() {
+        assert_eq!(COMPILED.rules.len(), RULES.len());
+        for rule in RULES {
+            let p = expand_vocabulary(&expand_vocabulary(rule.pattern));
+            let unexpanded = p
+                .split('{')
+                .skip(1)
+                .any(|rest| rest.starts_with(|c: char| c.is_ascii_uppercase()));
+            assert!(!unexpanded, "unexpanded name in {p}");
+        }
+    }
+
+    #[test]
+    fn number_words_and_digits() {
+        assert_eq!(number_value("28"), Some(28.0));
+        assert_eq!(number_value("28\u{2024}5"), Some(28.5));
+        assert_eq!(number_value("sixty"), Some(60.0));
+        assert_eq!(number_value("twenty-eight"), Some(28.0));
+        assert_eq!(number_value("twenty eight"), Some(28.0));
+        assert_eq!(number_value("one hundred ten"), Some(110.0));
+        assert_eq!(number_value("a lot"), None);
+    }
+
+    #[test]
+    fn units_convert_and_bare_numbers_are_kmh() {
+        // 28 m/s stays 28; 60 mph = 60 × 0.44704 = 26.8224; 90 km/h = 25.0.
+        assert_eq!(speed("Set speed to 28 m/s"), Some(28.0));
+        assert_eq!(speed("Set speed to 28 meters per second"), Some(28.0));
+        assert_eq!(speed("go 60 mph"), Some(26.82));
+        assert_eq!(speed("do 90 km/h"), Some(25.0));
+        assert_eq!(speed("do 90 kph"), Some(25.0));
+        // Bare numbers after a speed word are km/h: 50 / 3.6 = 13.888…
+        assert_eq!(speed("slow to fifty"), Some(13.89));
+        assert_eq!(speed("set speed to twenty-eight m/s"), Some(28.0));
+        assert_eq!(speed("drive at 28.5 m/s"), Some(28.5));
+        // A distance or a time is no speed.
+        assert_eq!(speed("increase the gap by 10 metres"), None);
+        assert_eq!(speed("the school is about 5 minutes away"), None);
+        assert_eq!(speed("slow down"), None);
+    }
+
+    #[test]
+    fn explicit_numeric_commands() {
+        let c = classify("Set speed to 28 m/s");
+        assert_eq!(c.intents, vec![Accelerate]);
+        assert_eq!(c.specs[0].target_speed_mps, Some(28.0));
+        let c = classify("Go 60 mph.");
+        assert_eq!(c.intents, vec![Accelerate]);
+        assert_eq!(c.specs[0].target_speed_mps, Some(26.82));
+        assert_eq!(intents("Do 90 km/h"), vec![Accelerate]);
+        let c = classify("Slow to fifty.");
+        assert_eq!(c.intents, vec![Decelerate]);
+        assert_eq!(c.specs[0].target_speed_mps, Some(13.89));
+        let c = classify("Increase the gap by 10 metres.");
+        assert_eq!(c.intents, vec![Decelerate]);
+        assert_eq!(c.specs[0].target_speed_mps, None);
+        assert_eq!(intents("Make a left lane change"), vec![ChangeLeft]);
+        assert_eq!(intents("Change lanes to the right"), vec![ChangeRight]);
+        assert_eq!(intents("Two lanes left"), vec![ChangeLeft, ChangeLeft]);
+        let c = classify("Pull over at the pharmacy");
+        assert_eq!(c.intents, vec![PullOver]);
+        assert_eq!(c.specs[0].place.as_deref(), Some("pharmacy"));
+        assert_eq!(intents("Stop here."), vec![Stop]);
+    }
+
+    #[test]
+    fn manoeuvre_verbs_and_sides() {
+        assert_eq!(intents("Move to the left lane."), vec![ChangeLeft]);
+        assert_eq!(intents("Please change into the right lane"), vec![ChangeRight]);
+        assert_eq!(intents("Scoot over to the left"), vec![ChangeLeft]);
+        assert_eq!(intents("Merge right when you can"), vec![ChangeRight]);
+        assert_eq!(intents("One lane to the left, please"), vec![ChangeLeft]);
+    }
+
+    #[test]
+    fn lane_names() {
+        assert_eq!(intents("Get into the passing lane"), vec![ChangeLeft]);
+        assert_eq!(intents("Get out of the fast lane"), vec![ChangeRight]);
+        assert_eq!(intents("Take the slow lane"), vec![ChangeRight]);
+        assert_eq!(intents("Keep right"), vec![ChangeRight]);
+    }
+
+    #[test]
+    fn keep_lane_and_negation() {
+        assert_eq!(intents("Don't overtake him"), vec![KeepLane]);
+        assert_eq!(intents("No lane changes, please"), vec![KeepLane]);
+        assert_eq!(intents("Stay in this lane"), vec![KeepLane]);
+        assert_eq!(intents("hmm, nice weather"), vec![KeepLane]);
+    }
+
+    #[test]
+    fn speed_words() {
+        assert_eq!(intents("Slow down, please."), vec![Decelerate]);
+        assert_eq!(intents("Speed up!"), vec![Accelerate]);
+        assert_eq!(intents("Ease off a little"), vec![Decelerate]);
+        assert_eq!(intents("Step on it"), vec![Accelerate]);
+    }
+
+    #[test]
+    fn situations() {
+        // Tailgater and emergency vehicles: make way to the right.
+        assert_eq!(intents("There's a tailgater on us"), vec![ChangeRight]);
+        assert_eq!(intents("An ambulance is coming"), vec![ChangeRight]);
+        // A truck beside us: move away (left by default, right when it is on our left).
+        let c = classify("That lorry next to us is huge");
+        assert_eq!(c.intents, vec![ChangeLeft]);
+        assert!(c.votes[0].truck_beside);
+        assert_eq!(intents("The tanker on our left is too close"), vec![ChangeRight]);
+        // A slow vehicle ahead: overtake.
+        assert_eq!(intents("The van in front is so slow"), vec![Overtake]);
+        // Late: faster. Sick: slower. A hazard: stop.
+        assert_eq!(intents("We're going to be late"), vec![Accelerate]);
+        assert_eq!(intents("I feel sick"), vec![Decelerate]);
+        assert_eq!(intents("Pedestrians on the road!"), vec![Stop]);
+    }
+
+    #[test]
+    fn places_are_drop_offs() {
+        let c = classify("Drop me at the hotel");
+        assert_eq!(c.intents, vec![PullOver]);
+        assert_eq!(c.poi.as_deref(), Some("hotel"));
+        let c = classify("Find the car park, I'll get off there");
+        assert_eq!(c.poi.as_deref(), Some("parking lot"));
+        assert_eq!(intents("Let me out by the kerb"), vec![PullOver]);
+    }
+
+    #[test]
+    fn compositions_keep_their_order_and_their_speeds() {
         assert_eq!(
-            classify("Move left and then slow down").intents,
+            intents("Move left and then slow down"),
             vec![ChangeLeft, Decelerate]
         );
         assert_eq!(
-            classify("Slow down first, then move to the right lane").intents,
+            intents("Slow down first, then move to the right lane"),
             vec![Decelerate, ChangeRight]
         );
-        assert_eq!(
-            classify("Two lanes left, please").intents,
-            vec![ChangeLeft, ChangeLeft]
-        );
-    }
-
-    #[test]
-    fn named_places_are_drop_offs_and_speeds_are_converted() {
-        let c = classify("Drop me at the pharmacy");
-        assert_eq!(c.intents, vec![PullOver]);
-        assert_eq!(c.poi.as_deref(), Some("pharmacy"));
-        // "stop at <place>" is labelled pull_over.
-        assert_eq!(classify("Stop at the hotel").intents, vec![PullOver]);
-        // 50 km/h = 13.888... m/s, 65 mph = 29.0576 m/s.
-        assert_eq!(classify("Keep it to 50 km/h").target_speed_mps, Some(13.89));
-        assert_eq!(classify("Go 65 mph").target_speed_mps, Some(29.06));
-        assert_eq!(classify("Slow down").target_speed_mps, None);
+        let c = classify("Slow to 50 km/h, then speed up to 80 km/h");
+        assert_eq!(c.intents, vec![Decelerate, Accelerate]);
+        // 50 / 3.6 = 13.89, 80 / 3.6 = 22.22.
+        assert_eq!(c.specs[0].target_speed_mps, Some(13.89));
+        assert_eq!(c.specs[1].target_speed_mps, Some(22.22));
+        // One stated speed goes to every intent that takes one.
+        let c = classify("Get up to 100 km/h and then stay in this lane");
+        assert_eq!(c.intents, vec![Accelerate, KeepLane]);
+        assert_eq!(c.specs[0].target_speed_mps, Some(27.78));
+        assert_eq!(c.specs[1].target_speed_mps, Some(27.78));
     }
 
     #[test]
@@ -588,6 +956,7 @@ mod tests {
         };
         let out = interpret_in_context("Move to the right lane", rightmost, None);
         assert_eq!(out.intents, vec![KeepLane]);
+        assert_eq!(out.specs, vec![IntentSpec::plain(KeepLane)]);
         assert_eq!(out.behaviours, vec![Behaviour::KeepLane]);
         assert_eq!(out.dropped, vec!["change_right from lane 0 of 3"]);
         let leftmost = RoadContext {
@@ -596,6 +965,7 @@ mod tests {
         };
         let out = interpret_in_context("Overtake him, then drop me at the hotel", leftmost, None);
         assert_eq!(out.intents, vec![PullOver]);
+        assert_eq!(out.specs[0].place.as_deref(), Some("hotel"));
         assert_eq!(
             out.behaviours,
             vec![Behaviour::ChangeRight, Behaviour::Decelerate]

@@ -7,7 +7,7 @@ use point_schedule_dsl::Behaviour;
 
 #[test]
 fn system_prompt_holds_behaviours_rules_and_valid_compiled_examples() {
-    let builder = PromptBuilder::new(PromptVersion::V1);
+    let builder = PromptBuilder::new(PromptVersion::V2);
     let system = builder.system_prompt(true);
     for b in Behaviour::ALL {
         assert!(system.contains(&format!("`{}`", b.name())), "{}", b.name());

@@ -1,21 +1,38 @@
-//! Intent accuracy of the `rules` baseline on the POINT instructions, measured honestly.
+//! Intent accuracy of the `rules` baseline on the POINT instructions, on `tune` (in-sample:
+//! the only lines its vocabulary may draw on) and `test` (held out) side by side.
 //!
-//! Both the labels and the predictions are expanded with the label rule of
-//! `data/point/README.md` in a sample road context: 3 lanes with the ego in lane 1, or, for
-//! the few labels not allowed there (two lefts, two rights), the first of lane 0 / lane 2 /
-//! 4 lanes that allows them.
+//! The split is the benchmark's: the line's `split` field when the file has one, else
+//! `point_bench::dataset::instructions::split_of(id)`. Only the `tune` figures are asserted,
+//! with thresholds set from `tune`; the `test` figures are printed (run with `--nocapture`)
+//! and never used to change a rule.
+//!
+//! "Exact intents" compares the classifier's intent list with the label's. "Exact with
+//! parameters" also requires the stated target speed (within 0.5 m/s) and the named place
+//! to match. Both behaviour sequences are expanded with the label rule in a sample road
+//! context: 3 lanes with the ego in lane 1, or, for the few labels not allowed there, the
+//! first of lane 0 / lane 2 / 4 lanes that allows them.
 
 use std::collections::BTreeMap;
 
+use point_bench::dataset::instructions::{InstructionSplit, split_of};
 use point_llm_client::oracle::{Intent, RoadContext, expand_intents};
 use point_llm_client::rules::{classify, interpret_in_context};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
+struct Params {
+    target_speed_mps: Option<f64>,
+    poi: Option<String>,
+}
+
+#[derive(Deserialize)]
 struct Line {
     id: String,
+    #[serde(default)]
+    split: Option<InstructionSplit>,
     text: String,
     intents: Vec<Intent>,
+    params: Params,
 }
 
 fn dataset() -> Vec<Line> {
@@ -26,6 +43,7 @@ fn dataset() -> Vec<Line> {
     let text = std::fs::read_to_string(path).expect("data/point/instructions.jsonl is committed");
     text.lines()
         .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| serde_json::from_str(l).unwrap_or_else(|e| panic!("{path}:{}: {e}", i + 1)))
         .collect()
 }
@@ -43,26 +61,74 @@ fn context_for(intents: &[Intent]) -> RoadContext {
         .expect("every POINT label is allowed in some 3- or 4-lane context")
 }
 
-#[test]
-fn rules_baseline_is_well_above_chance_on_point_instructions() {
-    let lines = dataset();
-    assert_eq!(lines.len(), 411, "README counts 411 instructions");
-    let mut exact_intents = 0;
-    let mut exact_behaviors = 0;
-    let mut per_intent: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
-    let mut majority: BTreeMap<Vec<Intent>, usize> = BTreeMap::new();
-    for line in &lines {
+/// The accuracy figures of one split.
+#[derive(Default)]
+struct Score {
+    lines: usize,
+    exact_intents: usize,
+    exact_with_params: usize,
+    exact_behaviours: usize,
+    /// Per first label intent: (lines, exact intents).
+    per_intent: BTreeMap<&'static str, (usize, usize)>,
+    /// Label frequencies, for the majority-label chance.
+    labels: BTreeMap<Vec<Intent>, usize>,
+}
+
+impl Score {
+    fn add(&mut self, line: &Line) {
         let ctx = context_for(&line.intents);
-        let label = expand_intents(&line.intents, ctx).unwrap();
+        let label = expand_intents(&line.intents, ctx).expect("context_for allows the label");
+        let c = classify(&line.text);
+        let intents_ok = c.intents == line.intents;
+        let speed_ok = |got: Option<f64>| match (got, line.params.target_speed_mps) {
+            (None, None) => true,
+            (Some(a), Some(b)) => (a - b).abs() <= 0.5,
+            _ => false,
+        };
+        let params_ok = intents_ok
+            && c.specs.iter().all(|s| {
+                (!s.intent.takes_speed() || speed_ok(s.target_speed_mps))
+                    && (!s.intent.takes_place() || s.place == line.params.poi)
+            });
         let predicted = interpret_in_context(&line.text, ctx, None);
-        let intents_ok = classify(&line.text).intents == line.intents;
-        exact_intents += usize::from(intents_ok);
-        exact_behaviors += usize::from(predicted.behaviours == label);
-        let first = per_intent.entry(line.intents[0].name()).or_default();
+        self.lines += 1;
+        self.exact_intents += usize::from(intents_ok);
+        self.exact_with_params += usize::from(params_ok);
+        self.exact_behaviours += usize::from(predicted.behaviours == label);
+        let first = self.per_intent.entry(line.intents[0].name()).or_default();
         first.0 += 1;
         first.1 += usize::from(intents_ok);
-        *majority.entry(line.intents.clone()).or_default() += 1;
-        if std::env::var_os("POINT_RULES_VERBOSE").is_some() && !intents_ok {
+        *self.labels.entry(line.intents.clone()).or_default() += 1;
+    }
+
+    fn rate(&self, n: usize) -> f64 {
+        n as f64 / self.lines.max(1) as f64
+    }
+
+    fn chance(&self) -> f64 {
+        self.rate(self.labels.values().copied().max().unwrap_or(0))
+    }
+}
+
+#[test]
+fn rules_baseline_accuracy_on_tune_and_test() {
+    let lines = dataset();
+    let mut tune = Score::default();
+    let mut test = Score::default();
+    for line in &lines {
+        let by_id = split_of(&line.id).unwrap_or_else(|| panic!("bad id {}", line.id));
+        if let Some(field) = line.split {
+            assert_eq!(field, by_id, "{}: split field disagrees with split_of", line.id);
+        }
+        match by_id {
+            InstructionSplit::Tune => tune.add(line),
+            InstructionSplit::Test => test.add(line),
+        }
+        if by_id == InstructionSplit::Tune
+            && std::env::var_os("POINT_RULES_VERBOSE").is_some()
+            && classify(&line.text).intents != line.intents
+        {
+            // Misses are listed for tune lines only: test lines must not inform the rules.
             eprintln!(
                 "{} {:?} -> {:?}: {}",
                 line.id,
@@ -72,29 +138,55 @@ fn rules_baseline_is_well_above_chance_on_point_instructions() {
             );
         }
     }
-    let n = lines.len() as f64;
-    let intent_acc = exact_intents as f64 / n;
-    let behavior_acc = exact_behaviors as f64 / n;
-    // Chance = always answering the most frequent label.
-    let chance = *majority.values().max().unwrap() as f64 / n;
+    eprintln!("rules baseline, exact-intent accuracy (tune = in-sample, test = held out):");
     eprintln!(
-        "rules baseline on {} POINT instructions: exact intents {exact_intents} ({:.1} %), \
-         behaviour sequence in context {exact_behaviors} ({:.1} %), majority-label chance {:.1} %",
-        lines.len(),
-        100.0 * intent_acc,
-        100.0 * behavior_acc,
-        100.0 * chance
+        "  {:<22} {:>16} {:>16}",
+        "",
+        format!("tune (n={})", tune.lines),
+        format!("test (n={})", test.lines)
     );
-    for (intent, (total, ok)) in &per_intent {
-        eprintln!("  first intent {intent:>12}: {ok:>3} / {total:>3}");
+    let row = |name: &str, a: usize, b: usize| {
+        eprintln!(
+            "  {name:<22} {:>9} {:>5.1} % {:>9} {:>5.1} %",
+            a,
+            100.0 * tune.rate(a),
+            b,
+            100.0 * test.rate(b)
+        );
+    };
+    row("exact intents", tune.exact_intents, test.exact_intents);
+    row(
+        "exact with parameters",
+        tune.exact_with_params,
+        test.exact_with_params,
+    );
+    row(
+        "behaviours in context",
+        tune.exact_behaviours,
+        test.exact_behaviours,
+    );
+    eprintln!(
+        "  majority-label chance  {:>15.1} % {:>15.1} %",
+        100.0 * tune.chance(),
+        100.0 * test.chance()
+    );
+    for (intent, (total, ok)) in &tune.per_intent {
+        let (t_total, t_ok) = test.per_intent.get(intent).copied().unwrap_or_default();
+        eprintln!("  first intent {intent:>12}: tune {ok:>3} / {total:>3}   test {t_ok:>3} / {t_total:>3}");
     }
+
+    // Thresholds from tune only (measured in-sample: see the module docs).
+    assert!(tune.lines >= 100, "the tune split has {} lines", tune.lines);
+    let intent_acc = tune.rate(tune.exact_intents);
     assert!(
-        (chance - 58.0 / 411.0).abs() < 1e-12,
-        "overtake alone is the majority label"
+        intent_acc >= 0.70,
+        "tune exact-intent accuracy {intent_acc:.3} is below 0.70"
     );
     assert!(
-        intent_acc > 3.0 * chance,
-        "exact-intent accuracy {intent_acc:.3} is not well above chance {chance:.3}"
+        intent_acc > 3.0 * tune.chance(),
+        "tune exact-intent accuracy {intent_acc:.3} is not well above chance {:.3}",
+        tune.chance()
     );
-    assert!(behavior_acc >= intent_acc - 0.02);
+    assert!(tune.rate(tune.exact_with_params) >= intent_acc - 0.10);
+    assert!(tune.rate(tune.exact_behaviours) >= intent_acc - 0.02);
 }
