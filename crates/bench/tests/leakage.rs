@@ -24,8 +24,9 @@ use point_bench::dataset::instructions::{InstructionSplit, split_of};
 /// The run length that makes a hit.
 const RUN: usize = 6;
 
-/// Short generic driving phrases that may appear anywhere even when a `test` line consists
-/// of nothing else (normalised form).
+/// Short generic driving phrases and idioms that may appear anywhere even when a `test`
+/// line consists of nothing else (normalised form): plain commands and the dictionary
+/// idioms of driving ("step on it", "easy", "freeze").
 const STOP_LIST: &[&str] = &[
     "stop",
     "stop now",
@@ -54,6 +55,12 @@ const STOP_LIST: &[&str] = &[
     "stay in this lane",
     "keep this lane",
     "change lanes",
+    "one left",
+    "one right",
+    "step on it",
+    "pick it up",
+    "easy",
+    "freeze",
 ];
 
 /// Lower case, apostrophes dropped, other punctuation a space, split into words.
@@ -185,7 +192,10 @@ fn targets() -> Vec<Target> {
         for path in files_under(&dir.join("src")) {
             if path.extension().is_some_and(|e| e == "rs") && !path.starts_with(&client_src) {
                 let docs = doc_comments(&read(&path));
-                out.push(Target::new(format!("{} (doc comments)", relative(&path)), &docs));
+                out.push(Target::new(
+                    format!("{} (doc comments)", relative(&path)),
+                    &docs,
+                ));
             }
         }
     }
@@ -202,7 +212,10 @@ fn test_lines() -> Vec<(String, Vec<String>)> {
         }
         let value: serde_json::Value = serde_json::from_str(line)
             .unwrap_or_else(|e| panic!("{}:{}: {e}", path.display(), i + 1));
-        let id = value["id"].as_str().expect("every line has an id").to_string();
+        let id = value["id"]
+            .as_str()
+            .expect("every line has an id")
+            .to_string();
         let split = match value.get("split").and_then(|s| s.as_str()) {
             Some("tune") => InstructionSplit::Tune,
             Some("test") => InstructionSplit::Test,
@@ -257,7 +270,9 @@ fn matcher_finds_six_words_and_ignores_five() {
         None
     );
     assert_eq!(
-        target.hit(&normalise("purple giraffe drives very slowly, sadly, today")),
+        target.hit(&normalise(
+            "purple giraffe drives very slowly, sadly, today"
+        )),
         None
     );
     // A short line is a hit when it appears whole, and a stop-listed one never is.

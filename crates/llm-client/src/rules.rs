@@ -20,10 +20,10 @@
 //!    `keep_lane`.
 //! 3. A target speed is read per clause from a number with a unit ("28 m/s", "60 mph",
 //!    "90 km/h", "90 kph", "twenty-eight metres per second") or from a bare number after a
-//!    speed word ("slow to fifty", "the limit's 80"): **bare numbers are km/h**. Numbers may
-//!    be digits or English number words. A number followed by a distance or time unit
-//!    ("10 metres", "5 minutes") is not a speed. A named point of interest is read from the
-//!    POINT place vocabulary ([`POIS`]).
+//!    speed word ("slow to fifty", "the limit's 80"): **bare numbers are km/h**, and only
+//!    those from 10 to 200 count. Numbers may be digits or English number words. A number
+//!    followed by a distance or time unit ("10 metres", "5 minutes") is not a speed. A named
+//!    point of interest is read from the POINT place vocabulary ([`POIS`]).
 //!
 //! The result is a list of [`IntentSpec`]s: the target speed goes to the intents that take
 //! one (the clause's own speed, else the instruction's only stated speed), the place to the
@@ -48,9 +48,18 @@ use point_sim::scene_graph::SceneGraph;
 /// The points of interest of the POINT vocabulary, with the spellings the classifier accepts.
 pub const POIS: [(&str, &str); 8] = [
     ("pharmacy", r"pharmacy|chemist|drugstore"),
-    ("bus stop", r"bus[ -]stop|\bbus stopplace\b|\bthat stopplace\b"),
-    ("gas station", r"gas station|petrol station|filling station|\bservices\b"),
-    ("coffee shop", r"coffee shop|coffee place|\bcaf[eé]\b|coffee"),
+    (
+        "bus stop",
+        r"bus[ -]stop|\bbus stopplace\b|\bthat stopplace\b",
+    ),
+    (
+        "gas station",
+        r"gas station|petrol station|filling station|\bservices\b",
+    ),
+    (
+        "coffee shop",
+        r"coffee shop|coffee place|\bcaf[eé]\b|coffee",
+    ),
     ("hospital", r"hospital|emergency room"),
     ("school", r"school\b"),
     ("hotel", r"hotel"),
@@ -85,7 +94,8 @@ pub mod vocabulary {
     /// Words saying a vehicle is slow.
     pub const SLOW: &str = r"(?:slow|slowly|crawling|crawl|creeping|dawdling|struggling|sightseeing|stalled|barely moving|even moving|going backwards|in no hurry|holding up)";
     /// Verbs of passing a vehicle.
-    pub const PASS: &str = r"(?:overtake|leapfrog|pass|(?:get|go) (?:us )?(?:past|by|around|ahead of|in front of))";
+    pub const PASS: &str =
+        r"(?:overtake|leapfrog|pass|(?:get|go) (?:us )?(?:past|by|around|ahead of|in front of))";
     /// Words for a following vehicle that wants to pass.
     pub const TAILGATER: &str = r"(?:tailgat\w*|on our (?:bumper|tail)|right behind us|glued to us|flash\w*|honk\w*|want\w* past|in a hurry behind)";
     /// Emergency vehicles, for which one makes way.
@@ -97,7 +107,7 @@ pub mod vocabulary {
     /// The edge of the road, where one pulls over.
     pub const KERB: &str = r"(?:roadside|side of the road|kerb|curb|curbside|verge|sidewalk|shoulder|by the road|at the side|to the side|on the side|the side)";
     /// Verbs of leaving the passenger somewhere.
-    pub const DROP_OFF: &str = r"(?:let me (?:out|off|down)|drop (?:me|us)(?: off)?|put me down|leave (?:me|us)|ditch (?:me|us)|(?:i'?m|i am) (?:getting|hopping) (?:off|out)|getting off|bailing|pull (?:over|in|up)|park it|park)";
+    pub const DROP_OFF: &str = r"(?:let me (?:out|off|down)|drop (?:me|us)(?: off)?|put me down|leave (?:me|us)|ditch (?:me|us)|(?:i'?m|i am) (?:getting|hopping) (?:off|out)|getting off|(?:i'?ll|let me|i) get (?:off|out)|bailing|pull (?:over|in|up)|park it|park)";
     /// Words asking for more speed.
     pub const FASTER: &str = r"(?:speed (?:it |us )?up|faster|step on it|floor it|foot down|pick up the pace|pick it up|hurry up|please hurry|get a move on|get moving|build up (?:some )?speed|more gas|go quicker|accelerate)";
     /// Situations in which one wants more speed.
@@ -117,7 +127,8 @@ pub mod vocabulary {
     /// Number words, for "sixty", "twenty-eight", "one hundred and ten".
     pub const NUMBER_WORD: &str = r"(?:zero|one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve|thirteen|fourteen|fifteen|sixteen|seventeen|eighteen|nineteen|twenty|thirty|forty|fifty|sixty|seventy|eighty|ninety|hundred)";
     /// Units of kilometres per hour.
-    pub const KMH: &str = r"(?:km/h|kmh|kph|km an hour|km per hour|kilomet(?:er|re)s (?:an|per) hour)";
+    pub const KMH: &str =
+        r"(?:km/h|kmh|kph|km an hour|km per hour|kilomet(?:er|re)s (?:an|per) hour)";
     /// Units of miles per hour.
     pub const MPH: &str = r"(?:mph|miles (?:an|per) hour)";
     /// Units of metres per second.
@@ -227,7 +238,7 @@ const RULES: &[Rule] = {
             Overtake,
             4,
             Situation,
-            r"\b{VEHICLE}(?:\'s)?\b(?: \w+){0,4} {SLOW}\b|\b{BIG_VEHICLE}(?:\'s| is)? behind us\b|\b{AHEAD}\b(?: \w+){0,4} (?:too )?{SLOW}\b|\b(?:behind|stay behind|stuck behind) (?:him|her|them|this|that|the)\b|\b(?:in|see \w+ \w+ in) the mirror\b|\b(?:be|get) ahead of\b|\bleave (?:this|that|the) \w+(?: \w+)? behind\b|\bslowpoke\b",
+            r"\b{VEHICLE}(?:'s)?\b(?: \w+){0,4} {SLOW}\b|\b{BIG_VEHICLE}(?:'s| is)? behind us\b|\b{AHEAD}\b(?: \w+){0,4} (?:too )?{SLOW}\b|\b(?:behind|stay behind|stuck behind) (?:him|her|them|this|that|the)\b|\b(?:in|see \w+ \w+ in) the mirror\b|\b(?:be|get) ahead of\b|\bleave (?:this|that|the) \w+(?: \w+)? behind\b|\bslowpoke\b",
         ),
         // --- change left ---
         rule(
@@ -338,8 +349,7 @@ fn expand_vocabulary(pattern: &str) -> String {
 }
 
 /// A number: digits (a decimal point kept as `\u{2024}` by [`normalize`]) or number words.
-const NUM: &str =
-    r"(?:\d+(?:[.\x{2024}]\d+)?|{NUMBER_WORD}(?:[ -]{NUMBER_WORD})*)";
+const NUM: &str = r"(?:\d+(?:[.\x{2024}]\d+)?|{NUMBER_WORD}(?:[ -]{NUMBER_WORD})*)";
 /// A speed unit.
 const UNIT: &str = r"(?:{KMH}|{MPH}|{MPS})";
 
@@ -372,7 +382,7 @@ static COMPILED: LazyLock<Compiled> = LazyLock::new(|| {
             r"[.!?;,:]+|\b(?:and then|then|afterwards?|after that|and after|after|until)\b|\band\b",
         ),
         two_lanes: re(r"\b(?:two|2)(?: lanes)?\b|\ball the way\b"),
-        speed_with_unit: re(r"({NUM}) ?({UNIT})\b"),
+        speed_with_unit: re(r"\b({NUM}) ?({UNIT})\b"),
         speed_bare: re(r"\b{SPEED_CUE} (?:about |around |roughly )?({NUM})\b(?: ?(\S+))?"),
         not_speed_unit: re(r"^{NOT_SPEED_UNIT}\b"),
         kmh: re(r"^{KMH}$"),
@@ -478,7 +488,10 @@ pub fn number_value(text: &str) -> Option<f64> {
     ];
     let mut total = 0u32;
     let mut any = false;
-    for word in text.split([' ', '-']).filter(|w| !w.is_empty() && *w != "and") {
+    for word in text
+        .split([' ', '-'])
+        .filter(|w| !w.is_empty() && *w != "and")
+    {
         if let Some(v) = SMALL.iter().position(|w| *w == word) {
             total += v as u32;
         } else if let Some(t) = TENS.iter().position(|w| *w == word) {
@@ -492,6 +505,9 @@ pub fn number_value(text: &str) -> Option<f64> {
     }
     any.then_some(f64::from(total))
 }
+
+/// The range of a bare number read as a speed (km/h): "it's 2" is no speed.
+const BARE_KMH: std::ops::RangeInclusive<f64> = 10.0..=200.0;
 
 /// Rounds a speed to 2 decimals (the dataset's precision).
 fn round2(v: f64) -> f64 {
@@ -520,6 +536,7 @@ fn clause_speed(clause: &str) -> Option<f64> {
                 .is_none_or(|next| !c.not_speed_unit.is_match(next.as_str()))
         })
         .filter_map(|cap| number_value(&cap[1]))
+        .filter(|kmh| BARE_KMH.contains(kmh))
         .last()
         .map(|kmh| round2(kmh / 3.6))
 }
@@ -839,6 +856,9 @@ mod tests {
         assert_eq!(speed("increase the gap by 10 metres"), None);
         assert_eq!(speed("the school is about 5 minutes away"), None);
         assert_eq!(speed("slow down"), None);
+        // A bare number outside 10..=200 km/h is no speed.
+        assert_eq!(speed("it's 2"), None);
+        assert_eq!(speed("drive at 10"), Some(2.78));
     }
 
     #[test]
@@ -868,7 +888,10 @@ mod tests {
     #[test]
     fn manoeuvre_verbs_and_sides() {
         assert_eq!(intents("Move to the left lane."), vec![ChangeLeft]);
-        assert_eq!(intents("Please change into the right lane"), vec![ChangeRight]);
+        assert_eq!(
+            intents("Please change into the right lane"),
+            vec![ChangeRight]
+        );
         assert_eq!(intents("Scoot over to the left"), vec![ChangeLeft]);
         assert_eq!(intents("Merge right when you can"), vec![ChangeRight]);
         assert_eq!(intents("One lane to the left, please"), vec![ChangeLeft]);
@@ -907,7 +930,10 @@ mod tests {
         let c = classify("That lorry next to us is huge");
         assert_eq!(c.intents, vec![ChangeLeft]);
         assert!(c.votes[0].truck_beside);
-        assert_eq!(intents("The tanker on our left is too close"), vec![ChangeRight]);
+        assert_eq!(
+            intents("The tanker on our left is too close"),
+            vec![ChangeRight]
+        );
         // A slow vehicle ahead: overtake.
         assert_eq!(intents("The van in front is so slow"), vec![Overtake]);
         // Late: faster. Sick: slower. A hazard: stop.
@@ -963,7 +989,7 @@ mod tests {
             lane_count: 2,
             ego_lane: 1,
         };
-        let out = interpret_in_context("Overtake him, then drop me at the hotel", leftmost, None);
+        let out = interpret_in_context("Overtake him, then I get off by the hotel", leftmost, None);
         assert_eq!(out.intents, vec![PullOver]);
         assert_eq!(out.specs[0].place.as_deref(), Some("hotel"));
         assert_eq!(

@@ -118,7 +118,11 @@ fn rules_baseline_accuracy_on_tune_and_test() {
     for line in &lines {
         let by_id = split_of(&line.id).unwrap_or_else(|| panic!("bad id {}", line.id));
         if let Some(field) = line.split {
-            assert_eq!(field, by_id, "{}: split field disagrees with split_of", line.id);
+            assert_eq!(
+                field, by_id,
+                "{}: split field disagrees with split_of",
+                line.id
+            );
         }
         match by_id {
             InstructionSplit::Tune => tune.add(line),
@@ -172,15 +176,18 @@ fn rules_baseline_accuracy_on_tune_and_test() {
     );
     for (intent, (total, ok)) in &tune.per_intent {
         let (t_total, t_ok) = test.per_intent.get(intent).copied().unwrap_or_default();
-        eprintln!("  first intent {intent:>12}: tune {ok:>3} / {total:>3}   test {t_ok:>3} / {t_total:>3}");
+        eprintln!(
+            "  first intent {intent:>12}: tune {ok:>3} / {total:>3}   test {t_ok:>3} / {t_total:>3}"
+        );
     }
 
-    // Thresholds from tune only (measured in-sample: see the module docs).
+    // Thresholds from tune only: 122 of 130 tune lines (93.8 %) were exact when the rules
+    // were written; the margin allows for tune texts being reworded.
     assert!(tune.lines >= 100, "the tune split has {} lines", tune.lines);
     let intent_acc = tune.rate(tune.exact_intents);
     assert!(
-        intent_acc >= 0.70,
-        "tune exact-intent accuracy {intent_acc:.3} is below 0.70"
+        intent_acc >= 0.80,
+        "tune exact-intent accuracy {intent_acc:.3} is below 0.80"
     );
     assert!(
         intent_acc > 3.0 * tune.chance(),
