@@ -116,7 +116,13 @@ fn stops_and_target_speeds_are_applied() {
 #[tokio::test]
 async fn oracle_interpreter_looks_labels_up_by_text() {
     let oracle = OracleInterpreter::load(&dataset_path()).unwrap();
-    assert_eq!(oracle.len(), 411);
+    // One label per line of the file (texts are unique).
+    let lines = std::fs::read_to_string(dataset_path())
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .count();
+    assert_eq!(oracle.len(), lines);
     let ctx = context(3, 1);
     let record = oracle
         .interpret(
