@@ -79,8 +79,8 @@ enum DatasetAction {
 
 #[derive(Args, Debug, Clone)]
 struct RunArgs {
-    /// Split: dev, smoke or real.
-    #[arg(long, default_value = "dev")]
+    /// Split: test (held-out instructions, the default), tune, dev (tune and test), smoke (CI, from tune) or real.
+    #[arg(long, default_value = "test")]
     split: String,
     /// Comma-separated methods: ours, ours:no-context, single:<planner> (or single:*), idm, pdm-closed, log-replay, dilu+, dilu++, mode1, diffusion-es-style.
     #[arg(long, default_value = "ours,idm,pdm-closed,log-replay,single:*")]

@@ -249,6 +249,16 @@ pub struct Summary {
     /// Per method label, per instruction split (`tune`, `test`).
     #[serde(default)]
     pub by_split: BTreeMap<String, BTreeMap<String, Aggregate>>,
+    /// Per method label, how many unrealized runs failed for each cause
+    /// (`error` for runs that ended in an error).
+    #[serde(default)]
+    pub failures: BTreeMap<String, BTreeMap<String, usize>>,
+    /// Per method label, per labelled behaviour: time to realize it (s,
+    /// from the step's start to its completion), median and 90th
+    /// percentile over completed steps; `run` is the whole label, from the
+    /// start of the run, over realized runs.
+    #[serde(default)]
+    pub time_to_realize: BTreeMap<String, BTreeMap<String, Spread>>,
     /// Per method label, per `--latency` setting (`0.5`, `measured`, ...).
     pub by_latency: BTreeMap<String, BTreeMap<String, Aggregate>>,
     /// Timing of the invocation that wrote this summary.
@@ -256,6 +266,39 @@ pub struct Summary {
     /// The dataset, prompt version and commit the runs were made with.
     #[serde(default)]
     pub provenance: Option<crate::provenance::Provenance>,
+}
+
+/// Median and 90th percentile of a set of durations.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Spread {
+    /// How many.
+    pub n: usize,
+    /// Median (s).
+    pub median: f64,
+    /// 90th percentile, nearest rank (s).
+    pub p90: f64,
+}
+
+impl Spread {
+    /// The spread of `v`; `None` when empty.
+    pub fn of(mut v: Vec<f64>) -> Option<Spread> {
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        let rank = ((0.9 * n as f64).ceil() as usize).clamp(1, n);
+        Some(Spread {
+            n,
+            median,
+            p90: v[rank - 1],
+        })
+    }
 }
 
 /// The row label of a run: the method, plus its LLM backend (and model,
@@ -328,6 +371,36 @@ pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
                 .map_or("unknown", |s| s.as_str());
             by_split.entry(split.to_string()).or_default().push(r);
         }
+        let mut causes: BTreeMap<String, usize> = BTreeMap::new();
+        let mut ttr: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        for r in runs {
+            let re = &r.realization;
+            if !re.realized {
+                let cause = match (&r.error, &re.failure) {
+                    (Some(_), _) => "error",
+                    (None, Some(f)) => f.name(),
+                    (None, None) => "not_completed",
+                };
+                *causes.entry(cause.to_string()).or_default() += 1;
+            }
+            for (k, (start, done)) in re.start_times.iter().zip(&re.completion_times).enumerate() {
+                if let Some(b) = r.label.get(k) {
+                    ttr.entry(b.name().to_string())
+                        .or_default()
+                        .push(done - start);
+                }
+            }
+            if let Some(t) = re.time_to_realize.filter(|_| re.realized) {
+                ttr.entry("run".to_string()).or_default().push(t);
+            }
+        }
+        s.failures.insert(m.clone(), causes);
+        s.time_to_realize.insert(
+            m.clone(),
+            ttr.into_iter()
+                .filter_map(|(k, v)| Spread::of(v).map(|sp| (k, sp)))
+                .collect(),
+        );
         s.by_split.insert(
             m.clone(),
             by_split
@@ -491,6 +564,31 @@ fn latency_table(s: &Summary) -> String {
     out
 }
 
+fn ttr_table(s: &Summary) -> String {
+    let mut out =
+        String::from("| method | behaviour | n | median | p90 |\n|---|---|---|---|---|\n");
+    for (m, rows) in &s.time_to_realize {
+        for (b, sp) in rows {
+            let _ = writeln!(
+                out,
+                "| {m} | {b} | {} | {:.1} | {:.1} |",
+                sp.n, sp.median, sp.p90
+            );
+        }
+    }
+    out
+}
+
+fn failure_table(s: &Summary) -> String {
+    let mut out = String::from("| method | cause | runs |\n|---|---|---|\n");
+    for (m, rows) in &s.failures {
+        for (c, n) in rows {
+            let _ = writeln!(out, "| {m} | {c} | {n} |");
+        }
+    }
+    out
+}
+
 /// The timing block as Markdown.
 pub fn timing(t: &TimingBlock) -> String {
     let mut out = format!(
@@ -540,6 +638,10 @@ pub fn markdown(s: &Summary) -> String {
         "\n## Per instruction split (tune: in-sample for rules and prompts; test: held out)\n\n",
     );
     out.push_str(&breakdown("split", &s.by_split));
+    out.push_str("\n## Time to realize (s: median / p90; per behaviour from its start, `run` from the start of the run)\n\n");
+    out.push_str(&ttr_table(s));
+    out.push_str("\n## Why runs were not realized (run counts per failure cause)\n\n");
+    out.push_str(&failure_table(s));
     out.push_str("\n## Timing\n\n");
     out.push_str(&timing(&s.timing));
     out
@@ -577,6 +679,36 @@ pub fn csv(s: &Summary) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn spreads_and_clustered_intervals_by_hand() {
+        let sp = Spread::of(vec![4.0, 1.0, 3.0, 2.0, 10.0]).unwrap();
+        // Sorted 1 2 3 4 10: median 3; p90 = the ceil(4.5) = 5th value.
+        assert_eq!((sp.n, sp.median, sp.p90), (5, 3.0, 10.0));
+        assert_eq!(Spread::of(vec![1.0, 2.0]).unwrap().median, 1.5);
+        assert!(Spread::of(vec![]).is_none());
+        // Two instructions, one always realized and one never: every
+        // resample mixes whole clusters, so the interval spans 0..1 but
+        // holds the 0.5 mean.
+        let mut a = run("P0001", "ours", 10, 1.0);
+        a.instruction_id = "I0001".into();
+        a.realization.realized = true;
+        let mut b = a.clone();
+        b.pair_id = "P0002".into();
+        let mut c = a.clone();
+        c.instruction_id = "I0002".into();
+        c.realization.realized = false;
+        let runs = vec![&a, &b, &c];
+        let ci = cluster_ci(&runs, |r| Some(r.realization.realized)).unwrap();
+        assert!(ci.lo < 2.0 / 3.0 && ci.hi > 2.0 / 3.0, "{ci:?}");
+        assert!(ci.lo >= 0.0 && ci.hi <= 1.0);
+        // The same records give the same interval (fixed seed).
+        assert_eq!(
+            cluster_ci(&runs, |r| Some(r.realization.realized)),
+            Some(ci)
+        );
+        assert_eq!(cluster_ci(&runs, |_| None), None);
+    }
+
     use super::*;
 
     fn run(pair: &str, method: &str, steps: u32, wall_ms: f64) -> RunRecord {

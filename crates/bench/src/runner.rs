@@ -20,8 +20,8 @@ use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed, SinglePlanner}
 use point_planners::closed_loop::ClosedLoop;
 use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStatus};
-use point_schedule_dsl::intent::{self, IntentSpec, RoadContext};
 use point_schedule_dsl::Behaviour;
+use point_schedule_dsl::intent::{self, IntentSpec, RoadContext};
 use point_sim::metrics::MetricReport;
 use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;

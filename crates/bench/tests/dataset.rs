@@ -67,8 +67,31 @@ fn counts_and_intent_mix() {
         "{} distinct instructions",
         distinct.len()
     );
-    assert_eq!(distinct.len(), ins.len(), "every instruction is paired");
+    // Every instruction is paired, or listed in splits/unpaired.txt with
+    // the condition that kept it out.
+    let unpaired_text =
+        std::fs::read_to_string(data_dir().join("splits").join(regen::UNPAIRED_FILE)).unwrap();
+    let unpaired: BTreeSet<&str> = unpaired_text
+        .lines()
+        .map(|l| {
+            let (id, why) = l.split_once('\t').expect("id TAB reason");
+            assert!(why.contains("eligible scenario"), "{l}");
+            id
+        })
+        .collect();
+    for i in ins {
+        assert!(
+            distinct.contains(i.id.as_str()) != unpaired.contains(i.id.as_str()),
+            "{} is either paired or listed as unpaired",
+            i.id
+        );
+    }
     assert!(pairs.len() >= 1050, "{} pairs", pairs.len());
+    let test = pairs
+        .iter()
+        .filter(|p| p.split == point_bench::dataset::InstructionSplit::Test)
+        .count();
+    assert!(test >= 1000, "{test} test pairs");
     let mut per_ins: HashMap<&str, usize> = HashMap::new();
     for p in pairs {
         *per_ins.entry(&p.instruction_id).or_default() += 1;
@@ -111,6 +134,13 @@ fn pairs_copy_their_instruction() {
     for p in pairs() {
         let ins = by_id[p.instruction_id.as_str()];
         assert_eq!(p.instruction, ins.text, "{}", p.id);
+        assert_eq!(p.split, ins.split, "{}", p.id);
+        assert_eq!(
+            p.overtake_agent.is_some(),
+            ins.intents.contains(&Intent::Overtake),
+            "{}: an overtake names the vehicle to pass",
+            p.id
+        );
         assert_eq!(p.intents, ins.intents, "{}", p.id);
         assert_eq!(p.params, ins.params, "{}", p.id);
         assert_eq!(p.tags.intent_class, pairs::intent_class(&ins.intents));
@@ -347,7 +377,8 @@ fn accelerations_have_room() {
 
 #[test]
 fn long_labels_get_long_scenarios() {
-    // A pull-over across two or more lanes does not fit in 20 s.
+    // Every label fits its scenario's nominal plan (the dry run decides
+    // the rest); pull-overs across two or more lanes are common.
     let scen = scenarios();
     let mut n = 0;
     for p in pairs() {
@@ -357,7 +388,6 @@ fn long_labels_get_long_scenarios() {
             .filter(|b| matches!(b, Behaviour::ChangeLeft | Behaviour::ChangeRight))
             .count();
         if p.intents.last() == Some(&Intent::PullOver) && changes >= 2 {
-            assert!(scen[&p.scenario].duration >= 30.0, "{}", p.id);
             n += 1;
         }
         assert!(pairs::estimated_duration(&p.behaviours) <= scen[&p.scenario].duration);
@@ -684,7 +714,17 @@ fn splits_are_consistent() {
     assert!(matches!(err, DatasetError::NotYetAvailable { .. }), "{err}");
     assert!(err.to_string().contains("commonroad"), "{err}");
     assert_eq!("smoke".parse::<Split>().unwrap(), Split::Smoke);
-    assert!("test".parse::<Split>().is_err());
+    assert!("holdout".parse::<Split>().is_err());
+    // test and tune partition dev by the instruction's split; smoke is
+    // drawn from tune only (every CI threshold comes from tune pairs).
+    use point_bench::dataset::InstructionSplit;
+    let test = load_split(&dir, Split::Test).unwrap();
+    let tune = load_split(&dir, Split::Tune).unwrap();
+    assert_eq!(test.len() + tune.len(), dev.len());
+    assert!(test.iter().all(|p| p.split == InstructionSplit::Test));
+    assert!(tune.iter().all(|p| p.split == InstructionSplit::Tune));
+    assert!(smoke.iter().all(|p| p.split == InstructionSplit::Tune));
+    assert_eq!("test".parse::<Split>().unwrap(), Split::Test);
 }
 
 #[test]

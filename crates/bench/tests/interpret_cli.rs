@@ -31,14 +31,14 @@ fn lines(path: &Path) -> Vec<Value> {
 
 /// Instructions from `data/point/instructions.jsonl`, with contexts, and
 /// the behaviours the label rule gives there:
-/// - I0163 overtake: change_left, accelerate, change_right;
-/// - I0003 change_left: change_left;
+/// - I0169 overtake: change_left, accelerate, change_right;
+/// - I0005 change_left: change_left;
 /// - pull_over from lane 2 of 3: change_right twice, then a stop
 ///   (a decelerate to 0 m/s);
-/// - I0083 change_right: change_right.
-const INPUT: &str = r#"{"id":"truck","instruction":"This truck is crawling.","context":{"lane_count":3,"ego_lane":1}}
-{"id":"left","instruction":"We turn left in a couple of kilometres, so we might as well get over now.","context":{"lane_count":3,"ego_lane":0}}
-{"id":"right","instruction":"The right lane's crawling with cars but we need it for the exit, so wait for your chance.","context":{"lane_count":4,"ego_lane":2}}
+/// - I0056 change_right: change_right (all three are `tune` lines).
+const INPUT: &str = r#"{"id":"truck","instruction":"Please, the car ahead is too slow, we pass it?","context":{"lane_count":3,"ego_lane":1}}
+{"id":"left","instruction":"Potholes everywhere in this lane. Any chance the one on the left is better?","context":{"lane_count":3,"ego_lane":0}}
+{"id":"right","instruction":"Our turn-off is on the right side, a few kilometres on.","context":{"lane_count":4,"ego_lane":2}}
 "#;
 
 fn expected() -> [(&'static str, Value); 3] {
@@ -134,7 +134,7 @@ fn oracle_pull_over_uses_the_context() {
 }
 
 #[test]
-fn rules_classifies_the_crawling_truck_as_an_overtake() {
+fn rules_classifies_the_slow_car_ahead_as_an_overtake() {
     let (pred, stdout) = run_offline("rules");
     assert_eq!(pred.len(), 3);
     assert_eq!(pred[0]["behaviors"], expected()[0].1);

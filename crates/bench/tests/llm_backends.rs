@@ -115,7 +115,11 @@ impl Drop for Mock {
 /// The fixed answer: a compiled single left change (valid wherever a left
 /// lane exists; no speeds, so no limit can reject it).
 fn change_left_schedule() -> String {
-    let schedule = compile(&[Behaviour::ChangeLeft], &Context::road(3, 0, 10.0, 20.0));
+    let mut schedule = compile(&[Behaviour::ChangeLeft], &Context::road(3, 0, 10.0, 20.0));
+    // What the model says it understood.
+    schedule.intents = vec![point_schedule_dsl::IntentSpec::plain(
+        point_schedule_dsl::Intent::ChangeLeft,
+    )];
     serde_json::to_string(&schedule).unwrap()
 }
 

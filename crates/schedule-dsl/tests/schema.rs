@@ -125,7 +125,7 @@ fn text_form_orders_properties_like_the_ast() {
 #[test]
 fn schema_rejects_what_the_loader_rejects() {
     let v = jsonschema::validator_for(&json_schema()).unwrap();
-    let good = serde_json::json!({"version": 1, "behaviours": ["keep_lane"], "steps": [], "guards": [], "rationale": ""});
+    let good = serde_json::json!({"version": 1, "behaviours": ["keep_lane"], "intents": [], "steps": [], "guards": [], "rationale": ""});
     assert!(v.is_valid(&good));
     let mut extra = good.clone();
     extra["colour"] = serde_json::json!(3);

@@ -26,7 +26,7 @@
 //! change, or the last completion is later than the scenario's end less
 //! [`END_MARGIN`].
 
-use super::instructions::{Instruction, Intent};
+use super::instructions::Instruction;
 use super::lane_traffic::{EgoAt, LaneTraffic};
 use super::situations::{Direction, GAP_HOLD, GAP_WAIT, StartFacts};
 use super::traffic::Driver;
@@ -99,42 +99,30 @@ pub fn tasks_for(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Task>> {
             .find(|(n, _)| n == name)
             .map(|(_, d)| *d)
     });
-    let mut lane = ctx.lane;
-    let n = ctx.lane_count;
-    let mut out = Vec::new();
-    for (k, intent) in ins.intents.iter().enumerate() {
-        let last = k + 1 == ins.intents.len();
-        match intent {
-            Intent::ChangeLeft | Intent::Overtake if lane + 1 >= n => return None,
-            Intent::ChangeRight if lane == 0 => return None,
-            Intent::Stop | Intent::PullOver if !last => return None,
-            Intent::ChangeLeft => {
-                out.push(Task::Change(Direction::Left));
-                lane += 1;
-            }
-            Intent::ChangeRight => {
-                out.push(Task::Change(Direction::Right));
-                lane -= 1;
-            }
-            Intent::Accelerate => out.push(Task::Accelerate {
-                goal: speed.map_or(limit, |v| v.min(limit)),
-            }),
-            Intent::Decelerate => out.push(Task::Decelerate { target: speed }),
-            Intent::KeepLane => out.push(Task::KeepLane),
-            Intent::Stop => out.push(Task::Stop { at }),
-            Intent::PullOver => {
-                out.extend(std::iter::repeat_n(Task::Change(Direction::Right), lane));
-                out.push(Task::Stop { at });
-                lane = 0;
-            }
-            Intent::Overtake => out.extend([
-                Task::Change(Direction::Left),
-                Task::Accelerate { goal: limit },
-                Task::Change(Direction::Right),
-            ]),
-        }
-    }
-    Some(out)
+    use point_schedule_dsl::Behaviour as B;
+    use point_schedule_dsl::intent::{RoadContext, Role, expand};
+    let road = RoadContext {
+        lane_count: ctx.lane_count,
+        ego_lane: ctx.lane,
+    };
+    let steps = expand(&ins.intents, road).ok()?;
+    Some(
+        steps
+            .iter()
+            .map(|s| match (s.role, s.behaviour) {
+                (Role::Keep, _) => Task::KeepLane,
+                (Role::Stop | Role::KerbStop, _) => Task::Stop { at },
+                (Role::OvertakePass, _) => Task::Accelerate { goal: limit },
+                (_, B::ChangeLeft) => Task::Change(Direction::Left),
+                (_, B::ChangeRight) => Task::Change(Direction::Right),
+                (_, B::Accelerate) => Task::Accelerate {
+                    goal: speed.map_or(limit, |v| v.min(limit)),
+                },
+                (_, B::Decelerate) => Task::Decelerate { target: speed },
+                (_, B::KeepLane) => Task::KeepLane,
+            })
+            .collect(),
+    )
 }
 
 /// A successful dry run.
@@ -460,6 +448,7 @@ mod tests {
             steps: rows,
         };
         StartFacts {
+            leader: None,
             scenario: "T".into(),
             lane: 0,
             lane_count: 2,

@@ -80,7 +80,7 @@ use serde_json::{Value, json};
 use std::collections::BTreeMap;
 
 /// Version of the generator; bump it whenever its output changes.
-pub const GENERATOR_VERSION: u32 = 2;
+pub const GENERATOR_VERSION: u32 = 3;
 /// Generator name stored in the metadata.
 pub const GENERATOR_NAME: &str = "point-bench dataset::generator";
 /// Seed of the whole dataset; recipe seeds derive from it.

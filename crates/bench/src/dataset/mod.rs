@@ -141,7 +141,7 @@ pub enum DatasetError {
         reason: String,
     },
     /// An unknown split name.
-    #[error("unknown split `{0}` (expected dev, smoke or real)")]
+    #[error("unknown split `{0}` (expected test, tune, dev, smoke or real)")]
     UnknownSplit(String),
     /// A committed file differs from what the generator produces.
     #[error("{path}: {message}; run `point-bench dataset regenerate`")]

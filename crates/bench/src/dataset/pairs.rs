@@ -52,7 +52,7 @@ use super::situations::{Direction, ROOM_HEADROOM, StartFacts};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 /// Seed of the pair builder's tie-breaking keys.
 pub const PAIR_SEED: u64 = 0x7061_6972_7331;
@@ -78,6 +78,30 @@ pub const BEHAVIOUR_SECONDS: [(Behaviour, f64); 5] = [
 ];
 /// Time added to a label's planned time for reaction (s).
 pub const REACTION_SECONDS: f64 = 1.0;
+/// How far the ego's start speed may be from a presumed one ("we're doing
+/// 80") (m/s).
+pub const PRESUMED_SPEED_TOLERANCE: f64 = 2.5;
+/// How far the road's limit may be from a presumed one (m/s).
+pub const PRESUMED_LIMIT_TOLERANCE: f64 = 0.5;
+
+/// An instruction the builder could not pair, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Unpaired {
+    /// The instruction id.
+    pub instruction: String,
+    /// Why: the condition its best context failed, or how few contexts it had.
+    pub reason: String,
+}
+
+/// What the pair builder produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pairing {
+    /// The pairs.
+    pub pairs: Vec<Pair>,
+    /// Instructions with fewer than [`MIN_PAIRS_PER_INSTRUCTION`] eligible
+    /// scenarios: they get no pair (listed in `splits/unpaired.txt`).
+    pub unpaired: Vec<Unpaired>,
+}
 
 /// A planner behaviour: the alphabet of labels (the schedule DSL's five
 /// behaviours, one per planner).
@@ -92,55 +116,14 @@ pub fn behaviours_for(
     ego_lane: usize,
     lane_count: usize,
 ) -> Option<Vec<Behaviour>> {
-    use Behaviour as B;
-    if ego_lane >= lane_count {
-        return None;
-    }
-    let mut lane = ego_lane;
-    let mut out = Vec::new();
-    for (k, intent) in intents.iter().enumerate() {
-        let last = k + 1 == intents.len();
-        match intent {
-            Intent::ChangeLeft => {
-                if lane + 1 >= lane_count {
-                    return None;
-                }
-                out.push(B::ChangeLeft);
-                lane += 1;
-            }
-            Intent::ChangeRight => {
-                if lane == 0 {
-                    return None;
-                }
-                out.push(B::ChangeRight);
-                lane -= 1;
-            }
-            Intent::Accelerate => out.push(B::Accelerate),
-            Intent::Decelerate => out.push(B::Decelerate),
-            Intent::KeepLane => out.push(B::KeepLane),
-            Intent::Stop => {
-                if !last {
-                    return None;
-                }
-                out.push(B::Decelerate);
-            }
-            Intent::PullOver => {
-                if !last {
-                    return None;
-                }
-                out.extend(std::iter::repeat_n(B::ChangeRight, lane));
-                out.push(B::Decelerate);
-                lane = 0;
-            }
-            Intent::Overtake => {
-                if lane + 1 >= lane_count {
-                    return None;
-                }
-                out.extend([B::ChangeLeft, B::Accelerate, B::ChangeRight]);
-            }
-        }
-    }
-    Some(out)
+    point_schedule_dsl::intent::expand_intents(
+        intents,
+        point_schedule_dsl::RoadContext {
+            lane_count,
+            ego_lane,
+        },
+    )
+    .ok()
 }
 
 /// Planned time to carry out a label (s): [`REACTION_SECONDS`] plus
@@ -188,6 +171,8 @@ pub struct Pair {
     pub id: String,
     /// The instruction's id (`I0001`, ...).
     pub instruction_id: String,
+    /// The instruction's split: `tune` or `test`.
+    pub split: super::instructions::InstructionSplit,
     /// The instruction's text.
     pub instruction: String,
     /// The scenario name (file `scenarios/<name>.json`).
@@ -307,6 +292,25 @@ pub fn check(ins: &Instruction, ctx: &StartFacts) -> Result<Vec<Behaviour>, Stri
     {
         return Err(format!("no {poi} ahead"));
     }
+    if let Some(v) = ins.presumes.ego_speed_mps
+        && (ctx.ego_speed - v).abs() > PRESUMED_SPEED_TOLERANCE
+    {
+        return Err(format!(
+            "presumes an ego speed of {v} m/s, the ego starts at {:.2}",
+            ctx.ego_speed
+        ));
+    }
+    if let Some(v) = ins.presumes.speed_limit_mps
+        && (ctx.speed_limit - v).abs() > PRESUMED_LIMIT_TOLERANCE
+    {
+        return Err(format!(
+            "presumes a limit of {v} m/s, the road's is {:.2}",
+            ctx.speed_limit
+        ));
+    }
+    if ins.intents.contains(&Intent::Overtake) && ctx.leader.is_none() {
+        return Err("an overtake needs a vehicle ahead to pass".into());
+    }
     let band = SPEED_BAND + 1e-6;
     if let Some(v) = ins.params.target_speed_mps {
         for intent in &ins.intents {
@@ -316,7 +320,9 @@ pub fn check(ins: &Instruction, ctx: &StartFacts) -> Result<Vec<Behaviour>, Stri
                         && ctx.speed_limit <= v + band
                         && ctx.ego_speed <= v - ROOM_HEADROOM
                 }
-                Intent::Decelerate => ctx.ego_speed >= v + SPEED_MARGIN,
+                Intent::Decelerate => {
+                    ctx.ego_speed >= v + SPEED_MARGIN && ctx.speed_limit <= v + band
+                }
                 Intent::KeepLane => ctx.speed_limit + 1e-6 >= v && ctx.speed_limit <= v + band,
                 _ => true,
             };
@@ -369,16 +375,23 @@ pub fn check(ins: &Instruction, ctx: &StartFacts) -> Result<Vec<Behaviour>, Stri
 pub fn build_pairs(
     instructions: &[Instruction],
     contexts: &[Context],
-) -> Result<Vec<Pair>, DatasetError> {
+) -> Result<Pairing, DatasetError> {
     let mut rng = ChaCha8Rng::seed_from_u64(PAIR_SEED);
     // Eligible contexts per instruction, with their labels and random keys.
     let mut options: Vec<Vec<(usize, Vec<Behaviour>, u64)>> = Vec::new();
+    let mut unpaired = Vec::new();
     for ins in instructions {
         let mut v = Vec::new();
+        let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
         for (c, ctx) in contexts.iter().enumerate() {
             let key: u64 = rng.random();
-            if let Some(b) = eligible(ins, &ctx.facts) {
-                v.push((c, b, key));
+            match check(ins, &ctx.facts) {
+                Ok(b) => v.push((c, b, key)),
+                Err(why) => {
+                    // The reason without its numbers, to count alike ones.
+                    let kind: String = why.split(':').next().unwrap_or(&why).to_string();
+                    *reasons.entry(kind).or_default() += 1;
+                }
             }
         }
         let scenarios: BTreeSet<&str> = v
@@ -386,15 +399,20 @@ pub fn build_pairs(
             .map(|(c, _, _)| contexts[*c].facts.scenario.as_str())
             .collect();
         if scenarios.len() < MIN_PAIRS_PER_INSTRUCTION {
-            return Err(DatasetError::Pairing {
+            let common = reasons
+                .iter()
+                .max_by_key(|(k, n)| (**n, std::cmp::Reverse((*k).clone())))
+                .map_or("no context".to_string(), |(k, n)| {
+                    format!("{k} ({n} contexts)")
+                });
+            unpaired.push(Unpaired {
                 instruction: ins.id.clone(),
-                message: format!(
-                    "only {} eligible scenario(s) for intents {:?} with needs {:?}; at least {MIN_PAIRS_PER_INSTRUCTION} are required",
-                    scenarios.len(),
-                    ins.intents,
-                    ins.needs
+                reason: format!(
+                    "{} eligible scenario(s), {MIN_PAIRS_PER_INSTRUCTION} needed; most common failure: {common}",
+                    scenarios.len()
                 ),
             });
+            v.clear();
         }
         options.push(v);
     }
@@ -444,7 +462,7 @@ pub fn build_pairs(
         let (ca, cb) = (&contexts[a.1].facts, &contexts[b.1].facts);
         (a.0, &ca.scenario, ca.lane).cmp(&(b.0, &cb.scenario, cb.lane))
     });
-    Ok(chosen
+    let pairs = chosen
         .into_iter()
         .enumerate()
         .map(|(k, (i, c, behaviours))| {
@@ -453,6 +471,7 @@ pub fn build_pairs(
             Pair {
                 id: format!("P{:04}", k + 1),
                 instruction_id: ins.id.clone(),
+                split: ins.split,
                 instruction: ins.text.clone(),
                 scenario: ctx.facts.scenario.clone(),
                 ego_lane: ctx.facts.lane,
@@ -465,11 +484,15 @@ pub fn build_pairs(
                     intent_class: intent_class(&ins.intents),
                     road: ctx.road.clone(),
                 },
-                overtake_agent: None,
+                overtake_agent: ctx
+                    .facts
+                    .leader
+                    .filter(|_| ins.intents.contains(&Intent::Overtake)),
                 time_budget_s: None,
             }
         })
-        .collect())
+        .collect();
+    Ok(Pairing { pairs, unpaired })
 }
 
 /// Serializes pairs as JSON Lines (compact, `\n` after every line).

@@ -9,11 +9,15 @@
 //! the thread count.
 
 use super::generator::{self, Recipe, density_tag, road_tag};
+use super::instructions::InstructionSplit;
 use super::instructions::load_instructions;
 use super::pairs::{Context, build_pairs, pairs_to_jsonl};
 use super::splits::{Split, smoke_ids, split_text};
 use super::start::start_lanes;
-use super::{DatasetError, INSTRUCTIONS_FILE, PAIRS_FILE, SCENARIOS_DIR, situations};
+use super::{DatasetError, INSTRUCTIONS_FILE, PAIRS_FILE, SCENARIOS_DIR, SPLITS_DIR, situations};
+
+/// The list of instructions that got no pair, and why (in `splits/`).
+pub const UNPAIRED_FILE: &str = "unpaired.txt";
 use point_sim::Scenario;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -80,8 +84,18 @@ pub fn generate_all(data_dir: &Path) -> Result<Generated, DatasetError> {
     let instructions = load_instructions(&data_dir.join(INSTRUCTIONS_FILE))?;
     let scenarios = generate_scenarios(&generator::recipes())?;
     let ctx = contexts(&scenarios)?;
-    let pairs = build_pairs(&instructions, &ctx)?;
-    let dev: Vec<String> = pairs.iter().map(|p| p.id.clone()).collect();
+    let pairing = build_pairs(&instructions, &ctx)?;
+    let pairs = pairing.pairs;
+    let ids = |split: Option<InstructionSplit>| -> Vec<String> {
+        pairs
+            .iter()
+            .filter(|p| split.is_none_or(|s| p.split == s))
+            .map(|p| p.id.clone())
+            .collect()
+    };
+    let dev = ids(None);
+    let test = ids(Some(InstructionSplit::Test));
+    let tune = ids(Some(InstructionSplit::Tune));
     let smoke = smoke_ids(&pairs);
     let mut files: Vec<(PathBuf, String)> = scenarios
         .iter()
@@ -93,12 +107,22 @@ pub fn generate_all(data_dir: &Path) -> Result<Generated, DatasetError> {
         })
         .collect();
     files.push((PathBuf::from(PAIRS_FILE), pairs_to_jsonl(&pairs)));
-    for (split, ids) in [(Split::Dev, &dev), (Split::Smoke, &smoke)] {
+    for (split, ids) in [
+        (Split::Test, &test),
+        (Split::Tune, &tune),
+        (Split::Dev, &dev),
+        (Split::Smoke, &smoke),
+    ] {
         let path = split
             .file(Path::new(""))
             .expect("committed splits have files");
         files.push((path, split_text(ids)));
     }
+    let mut unpaired = String::new();
+    for u in &pairing.unpaired {
+        unpaired.push_str(&format!("{}\t{}\n", u.instruction, u.reason));
+    }
+    files.push((Path::new(SPLITS_DIR).join(UNPAIRED_FILE), unpaired));
     Ok(Generated {
         files,
         scenarios: scenarios.len(),

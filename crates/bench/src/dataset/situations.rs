@@ -116,6 +116,10 @@ pub struct StartFacts {
     pub ego_speed: f64,
     /// Scenario duration (s).
     pub duration: f64,
+    /// The agent id of the vehicle an overtake would pass: the truck of
+    /// `truck_leader`, else the nearest vehicle ahead in the lane within
+    /// [`TRUCK_LEADER_RANGE`] that stays in it for [`PERSIST_STEPS`].
+    pub leader: Option<u32>,
     /// A slow vehicle ahead in the lane.
     pub slow_leader: bool,
     /// A truck ahead in the lane.
@@ -322,6 +326,13 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
     let truck_leader = ahead.iter().take(2).any(|a| {
         a.kind == AgentKind::Truck && gap_ahead(a) <= TRUCK_LEADER_RANGE && stays(a.index)
     });
+    let truck = ahead.iter().take(2).find(|a| {
+        a.kind == AgentKind::Truck && gap_ahead(a) <= TRUCK_LEADER_RANGE && stays(a.index)
+    });
+    let nearest = ahead
+        .first()
+        .filter(|a| a.kind.is_vehicle() && gap_ahead(a) <= TRUCK_LEADER_RANGE && stays(a.index));
+    let leader = truck.or(nearest).map(|a| inst.agents[a.index].id);
     let behind = now
         .iter()
         .filter(|a| a.lane == Some(lane) && a.s <= s_e)
@@ -369,6 +380,7 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
         speed_limit: ego_lane.speed_limit,
         ego_speed: v_e,
         duration: inst.duration,
+        leader,
         slow_leader,
         truck_leader,
         truck_left: left && truck_beside(lane + 1),

@@ -1,9 +1,12 @@
-//! The splits: `dev` (every pair), `smoke` (about 30 pairs spanning every
-//! intent, for CI) and `real` (pairs over recorded CommonRoad traffic, built
-//! at run time and never committed).
+//! The splits: `test` (the pairs of held-out `test` instructions: what
+//! Table 1 reports, and the default), `tune` (the pairs of `tune`
+//! instructions, which rules, prompts and few-shots may draw on), `dev`
+//! (every pair: tune and test), `smoke` (about 30 `tune` pairs spanning
+//! every intent, for CI; every CI threshold comes from it) and `real` (pairs
+//! over recorded CommonRoad traffic, built at run time and never committed).
 //!
-//! `dev` and `smoke` are files of pair ids, one per line, under
-//! `data/point/splits/`. `real` has no file: it will be built from
+//! `test`, `tune`, `dev` and `smoke` are files of pair ids, one per line,
+//! under `data/point/splits/`. `real` has no file: it will be built from
 //! `../shared/data/commonroad` by the real-data importers of a later issue.
 //! Until then [`load_split`] answers it with
 //! [`DatasetError::NotYetAvailable`], never with an empty set. Adding it
@@ -21,6 +24,10 @@ pub const SMOKE_SIZE: usize = 30;
 /// A split of the benchmark.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Split {
+    /// The pairs of held-out `test` instructions (the default).
+    Test,
+    /// The pairs of `tune` instructions.
+    Tune,
     /// Every pair of `pairs.jsonl`.
     Dev,
     /// About 30 pairs spanning every intent, for CI.
@@ -31,11 +38,19 @@ pub enum Split {
 
 impl Split {
     /// Every split.
-    pub const ALL: [Split; 3] = [Split::Dev, Split::Smoke, Split::Real];
+    pub const ALL: [Split; 5] = [
+        Split::Test,
+        Split::Tune,
+        Split::Dev,
+        Split::Smoke,
+        Split::Real,
+    ];
 
     /// The split's name.
     pub fn as_str(self) -> &'static str {
         match self {
+            Split::Test => "test",
+            Split::Tune => "tune",
             Split::Dev => "dev",
             Split::Smoke => "smoke",
             Split::Real => "real",
@@ -45,7 +60,7 @@ impl Split {
     /// The id file of a committed split, `None` for `real`.
     pub fn file(self, data_dir: &Path) -> Option<PathBuf> {
         match self {
-            Split::Dev | Split::Smoke => Some(
+            Split::Test | Split::Tune | Split::Dev | Split::Smoke => Some(
                 data_dir
                     .join(SPLITS_DIR)
                     .join(format!("{}.txt", self.as_str())),
@@ -129,7 +144,7 @@ pub fn load_split(data_dir: &Path, split: Split) -> Result<Vec<Pair>, DatasetErr
         .collect()
 }
 
-/// Picks the smoke split from the pairs: [`SMOKE_SIZE`] pairs, three of
+/// Picks the smoke split from the `tune` pairs: [`SMOKE_SIZE`] pairs, three of
 /// each single intent and six compositional ones, each group spread over
 /// the densities (low, medium, high in turn) and, within a density, spread
 /// over instructions by a fixed stride. Deterministic; ids in pair order.
@@ -153,6 +168,7 @@ pub fn smoke_ids(pairs: &[Pair]) -> Vec<String> {
             let density = densities[k % 3];
             let candidates: Vec<&Pair> = pairs
                 .iter()
+                .filter(|p| p.split == super::instructions::InstructionSplit::Tune)
                 .filter(|p| intent_class(&p.intents) == class && p.tags.density == density)
                 .filter(|p| !used_instructions.contains(&p.instruction_id.as_str()))
                 .collect();

@@ -85,7 +85,7 @@ pub(super) fn intents(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
             format!("the stated intents cannot be carried out here: {e}"),
             "state the intents that fit the scene (lanes are counted from the right, 0 = rightmost)",
         )),
-        Ok(expected) if expected != s.behaviours => out.push(Diagnostic::new(
+        Ok(expected) if !same_behaviours(s, &expected) => out.push(Diagnostic::new(
             Code::IntentMismatch,
             "/behaviours",
             format!(
@@ -100,6 +100,22 @@ pub(super) fn intents(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
             "declare the behaviours the intents expand to (pull_over = one change_right per lane to the rightmost, then decelerate; overtake = change_left, accelerate, change_right)",
         )),
         Ok(_) => {}
+    }
+}
+
+/// Whether the declared behaviours are those the intents expand to. A
+/// schedule with a repeating step declares a repeated behaviour once (a
+/// `repeat` loop of right changes until the rightmost lane is one
+/// `change_right`), so then consecutive repeats are merged on both sides.
+fn same_behaviours(s: &Schedule, expected: &[Behaviour]) -> bool {
+    if s.steps.iter().any(|st| st.repeat.is_some()) {
+        let mut a = expected.to_vec();
+        let mut b = s.behaviours.clone();
+        a.dedup();
+        b.dedup();
+        a == b
+    } else {
+        expected == s.behaviours.as_slice()
     }
 }
 
