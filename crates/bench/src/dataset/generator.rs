@@ -213,13 +213,7 @@ pub struct Recipe {
     pub density: Density,
 }
 
-/// SplitMix64, for deriving seeds.
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub use super::seed::splitmix64;
 
 /// The template pattern, repeated: per 16 scenarios 2 POI, 2 POI with a
 /// leader, 3 slow leader, 2 truck leader, 2 fast follower, 2 dense lane, 2

@@ -244,7 +244,7 @@ pub const TUNE_PERCENT: u64 = 30;
 pub fn split_of(id: &str) -> Option<InstructionSplit> {
     let n: u64 = id.strip_prefix('I')?.parse().ok()?;
     Some(
-        if super::generator::splitmix64(SPLIT_SEED ^ n) % 100 < TUNE_PERCENT {
+        if super::seed::splitmix64(SPLIT_SEED ^ n) % 100 < TUNE_PERCENT {
             InstructionSplit::Tune
         } else {
             InstructionSplit::Test

@@ -32,6 +32,7 @@ pub mod lane_traffic;
 pub mod pairs;
 pub mod regen;
 pub mod road;
+pub mod seed;
 pub mod situations;
 pub mod splits;
 pub mod start;
