@@ -214,37 +214,9 @@ impl Parser {
             "behaviours",
             "list the behaviour sequence: `behaviours [change_left, accelerate]`",
         )?;
-        let behaviours = self.node("behaviours", |p| {
-            p.expect(Tok::LBracket)?;
-            let mut out = Vec::new();
-            if !p.eat(&Tok::RBracket) {
-                loop {
-                    let i = out.len();
-                    out.push(p.node(&i.to_string(), |p| p.behaviour())?);
-                    if p.eat(&Tok::RBracket) {
-                        break;
-                    }
-                    p.expect(Tok::Comma)?;
-                }
-            }
-            Ok(out)
-        })?;
+        let behaviours = self.node("behaviours", |p| p.bracketed(Self::behaviour))?;
         let intents = if self.eat_kw("intents") {
-            self.node("intents", |p| {
-                p.expect(Tok::LBracket)?;
-                let mut out = Vec::new();
-                if !p.eat(&Tok::RBracket) {
-                    loop {
-                        let i = out.len();
-                        out.push(p.node(&i.to_string(), |p| p.intent())?);
-                        if p.eat(&Tok::RBracket) {
-                            break;
-                        }
-                        p.expect(Tok::Comma)?;
-                    }
-                }
-                Ok(out)
-            })?
+            self.node("intents", |p| p.bracketed(Self::intent))?
         } else {
             Vec::new()
         };
@@ -292,6 +264,24 @@ impl Parser {
                 &format!("behaviours are {PLANNERS}"),
             )
         })
+    }
+
+    /// A bracketed, comma-separated list `[a, b, ...]`, each item parsed by
+    /// `item` as the node at its index.
+    fn bracketed<T>(&mut self, mut item: impl FnMut(&mut Self) -> PResult<T>) -> PResult<Vec<T>> {
+        self.expect(Tok::LBracket)?;
+        let mut out = Vec::new();
+        if !self.eat(&Tok::RBracket) {
+            loop {
+                let i = out.len();
+                out.push(self.node(&i.to_string(), &mut item)?);
+                if self.eat(&Tok::RBracket) {
+                    break;
+                }
+                self.expect(Tok::Comma)?;
+            }
+        }
+        Ok(out)
     }
 
     /// One stated intent: `pull_over(place = "pharmacy")`,
