@@ -21,7 +21,8 @@ use point_planners::closed_loop::ClosedLoop;
 use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStatus};
 use point_schedule_dsl::Behaviour;
-use point_schedule_dsl::intent::{self, IntentSpec, RoadContext};
+use point_schedule_dsl::intent::IntentSpec;
+use point_schedule_dsl::label::{self, RoadContext};
 use point_sim::metrics::MetricReport;
 use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;
@@ -426,15 +427,15 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
 }
 
 /// The evaluator's criteria for `pair` in the instantiated `scenario`:
-/// the label rule's steps ([`intent::expand`]) mapped by
+/// the label rule's steps ([`label::expand`]) mapped by
 /// [`realization::expectations`], with the context the evaluator judges
 /// them in. Fails when the pair's intents have no label in its road.
 pub fn expected_for<'a>(
     pair: &Pair,
     scenario: &'a Scenario,
     map: &'a LaneGraph,
-) -> Result<(Vec<Expected>, EvalContext<'a>), intent::LabelError> {
-    let steps = intent::expand(
+) -> Result<(Vec<Expected>, EvalContext<'a>), label::LabelError> {
+    let steps = label::expand(
         &pair.intents,
         RoadContext {
             lane_count: pair.lane_count,

@@ -2,7 +2,7 @@
 //!
 //! An instruction's label is a list of primitive [`Intent`]s in execution order
 //! (`data/point/README.md`) with its parameters. The one label rule that expands intents in a
-//! road context into behaviours is [`point_schedule_dsl::intent::expand`], re-exported here.
+//! road context into behaviours is [`point_schedule_dsl::label::expand`], re-exported here.
 //!
 //! The oracle returns the labelled behaviour sequence compiled into a schedule by the DSL
 //! compiler ([`label_schedule`]): the upper bound of interpretation. The compiled default
@@ -17,9 +17,8 @@ use serde::{Deserialize, Serialize};
 
 pub use point_schedule_dsl::Behaviour;
 
-pub use point_schedule_dsl::intent::{
-    Intent, LabelError, RoadContext, Role, Side, expand, expand_intents,
-};
+pub use point_schedule_dsl::intent::{Intent, Side};
+pub use point_schedule_dsl::label::{LabelError, RoadContext, Role, expand, expand_intents};
 
 /// An instruction's label: intents in execution order and their parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

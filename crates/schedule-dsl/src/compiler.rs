@@ -7,7 +7,8 @@
 
 use crate::ast::*;
 use crate::context::Context;
-use crate::intent::{Intent, IntentSpec, RoadContext, expand};
+use crate::intent::{Intent, IntentSpec};
+use crate::label::{RoadContext, expand};
 
 /// Default speed limit when the context has none (m/s).
 pub const DEFAULT_SPEED_LIMIT: f64 = 30.0;
@@ -269,7 +270,7 @@ pub const STOPPED: f64 = 0.3;
 pub const TARGET_TOLERANCE: f64 = 0.5;
 
 /// Compiles a stated intent sequence into a schedule: the intents are
-/// expanded by the one label rule ([`crate::intent::expand`]), the
+/// expanded by the one label rule ([`crate::label::expand`]), the
 /// behaviours compiled by [`compile`], and the steps given the intents'
 /// parameters: `stop` and `pull_over` end in a decelerate-to-0 step (at the
 /// named place when the context knows it), and a stated target speed sets
@@ -278,8 +279,8 @@ pub const TARGET_TOLERANCE: f64 = 0.5;
 pub fn compile_intents(
     intents: &[IntentSpec],
     ctx: &Context,
-) -> Result<Schedule, crate::intent::LabelError> {
-    use crate::intent::{LabelError, Role};
+) -> Result<Schedule, crate::label::LabelError> {
+    use crate::label::{LabelError, Role};
     let road = RoadContext::of(ctx).ok_or(LabelError::UnknownRoad)?;
     let classes: Vec<Intent> = intents.iter().map(|i| i.intent).collect();
     let label = expand(&classes, road)?;

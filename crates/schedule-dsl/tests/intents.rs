@@ -3,7 +3,8 @@
 
 use point_schedule_dsl::ast::{Behaviour, PlannerCall};
 use point_schedule_dsl::compiler::compile_intents;
-use point_schedule_dsl::intent::{Intent, IntentSpec, LabelError};
+use point_schedule_dsl::intent::{Intent, IntentSpec};
+use point_schedule_dsl::label::LabelError;
 use point_schedule_dsl::{Code, Context, PoiInfo, check, json, syntax};
 
 fn ctx(lane_count: usize, ego_lane: usize) -> Context {

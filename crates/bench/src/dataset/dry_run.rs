@@ -100,7 +100,7 @@ pub fn tasks_for(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Task>> {
             .map(|(_, d)| *d)
     });
     use point_schedule_dsl::Behaviour as B;
-    use point_schedule_dsl::intent::{RoadContext, Role, expand};
+    use point_schedule_dsl::label::{RoadContext, Role, expand};
     let road = RoadContext {
         lane_count: ctx.lane_count,
         ego_lane: ctx.lane,

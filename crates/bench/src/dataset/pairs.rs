@@ -116,7 +116,7 @@ pub fn behaviours_for(
     ego_lane: usize,
     lane_count: usize,
 ) -> Option<Vec<Behaviour>> {
-    point_schedule_dsl::intent::expand_intents(
+    point_schedule_dsl::label::expand_intents(
         intents,
         point_schedule_dsl::RoadContext {
             lane_count,

@@ -6,7 +6,7 @@
 //! `tests/evaluator_isolation.rs` enforces it for the methods).
 //!
 //! The label of a pair is the step list of the one label rule
-//! (`point_schedule_dsl::intent::expand`); [`expectations`] maps each step,
+//! (`point_schedule_dsl::label::expand`); [`expectations`] maps each step,
 //! by its role and the parameters of its intent, to one [`Expected`]
 //! criterion. [`evaluate`] replays the ego's history and completes the
 //! criteria in order: step `k + 1` starts at the tick step `k` completes
@@ -87,7 +87,8 @@ mod criteria;
 mod tests;
 
 use point_schedule_dsl::Behaviour;
-use point_schedule_dsl::intent::{IntentSpec, LabelStep, Role};
+use point_schedule_dsl::intent::IntentSpec;
+use point_schedule_dsl::label::{LabelStep, Role};
 use point_sim::metrics::MetricReport;
 use point_sim::{History, LaneGraph, PointOfInterest, VehicleParams};
 use serde::{Deserialize, Serialize};

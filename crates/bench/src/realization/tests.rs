@@ -6,7 +6,8 @@
 //! 5.176 / 2 = 2.588 m ahead of and behind it).
 
 use super::*;
-use point_schedule_dsl::intent::{Intent, RoadContext, expand};
+use point_schedule_dsl::intent::Intent;
+use point_schedule_dsl::label::{RoadContext, expand};
 use point_sim::lane_graph::straight_road;
 use point_sim::{AgentKind, EgoState, LaneId, Observation, Pose, TrackedAgent};
 

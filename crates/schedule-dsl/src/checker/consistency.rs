@@ -34,7 +34,7 @@ fn names(bs: &[Behaviour]) -> String {
 /// point of interest of a `stop` or `pull_over`, and a target speed a
 /// finite, non-negative speed of an intent that takes one.
 pub(super) fn intents(s: &Schedule, ctx: &Context, out: &mut Vec<Diagnostic>) {
-    use crate::intent::{RoadContext, expand_intents};
+    use crate::label::{RoadContext, expand_intents};
     for (i, spec) in s.intents.iter().enumerate() {
         if let Some(place) = &spec.place {
             if !spec.intent.takes_place() {
