@@ -15,12 +15,11 @@
 use std::path::{Path, PathBuf};
 
 /// Items of `point_bench::realization` whose names say where they come from.
-const ITEMS: [&str; 5] = [
+const ITEMS: [&str; 4] = [
     "EvalContext",
     "FailureCause",
     "comfortable_stop_distance",
     "time_budget",
-    "intent_matches",
 ];
 
 /// Phrases that describe a value as the evaluator's.

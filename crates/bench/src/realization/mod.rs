@@ -540,18 +540,3 @@ pub fn evaluate(
         time_to_realize: if realized { last } else { None },
     }
 }
-
-/// Intent recognition, one rule for every method: the predicted behaviour
-/// sequence equals the label, up to one trailing `keep_lane` on either
-/// side (kept when it is the only behaviour). Lane keeping after the last
-/// manoeuvre is what every method does anyway (a finished schedule falls
-/// back to it; a Mode II policy idles in it), so it is not a prediction.
-pub fn intent_matches(predicted: &[String], label: &[String]) -> bool {
-    fn trim(v: &[String]) -> &[String] {
-        match v {
-            [rest @ .., last] if !rest.is_empty() && last == "keep_lane" => rest,
-            _ => v,
-        }
-    }
-    trim(predicted) == trim(label)
-}

@@ -580,21 +580,3 @@ fn failure_causes_serialize_snake_case_under_their_names() {
         r#"{"cause":"not_completed","step":1,"behaviour":"stop"}"#
     );
 }
-
-fn s(v: &[&str]) -> Vec<String> {
-    v.iter().map(|x| x.to_string()).collect()
-}
-
-#[test]
-fn a_trailing_keep_lane_is_idling() {
-    let label = s(&["change_left"]);
-    assert!(intent_matches(&s(&["change_left", "keep_lane"]), &label));
-    assert!(intent_matches(&s(&["change_left"]), &label));
-    assert!(!intent_matches(&s(&["keep_lane"]), &label));
-    assert!(intent_matches(
-        &s(&["change_left"]),
-        &s(&["change_left", "keep_lane"])
-    ));
-    assert!(intent_matches(&s(&["keep_lane"]), &s(&["keep_lane"])));
-    assert!(!intent_matches(&s(&["change_left", "change_left"]), &label));
-}
