@@ -178,6 +178,8 @@ pub fn kind_text(kind: AgentKind) -> &'static str {
     match kind {
         AgentKind::Vehicle => "a car",
         AgentKind::Truck => "a truck",
+        AgentKind::Bus => "a bus",
+        AgentKind::Motorcycle => "a motorcycle",
         AgentKind::Cyclist => "a cyclist",
         AgentKind::Pedestrian => "a pedestrian",
         AgentKind::StaticObject => "a static obstacle",

@@ -76,6 +76,8 @@ fn scene(
         route: vec![],
         duration: 10.0,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     });
     let sim = Simulation::new(scenario, Arc::clone(&map), TrafficMode::AsRecorded);

@@ -218,6 +218,8 @@ mod tests {
             route: vec![],
             duration: 3.0,
             pois: vec![],
+            traffic_lights: vec![],
+            stop_lines: vec![],
             metadata: Default::default(),
         };
         let map = Arc::new(sc.build_map().unwrap());

@@ -118,6 +118,8 @@ fn scenario() -> Scenario {
         route: vec![],
         duration: 30.0,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     }
 }

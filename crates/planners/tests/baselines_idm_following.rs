@@ -50,6 +50,8 @@ fn idm_planner_settles_at_the_equilibrium_gap() {
         route: vec![],
         duration,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     };
     let map = Arc::new(sc.build_map().unwrap());

@@ -66,6 +66,8 @@ fn the_ego_reproduces_the_expert() {
         route: vec![],
         duration: steps as f64 * DT,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     };
     let map = Arc::new(sc.build_map().unwrap());

@@ -27,6 +27,8 @@ fn drive(command: PlannerCommand) -> (History, closed_loop::RunLog) {
         route: vec![],
         duration: 15.0,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     };
     let map = Arc::new(sc.build_map().unwrap());

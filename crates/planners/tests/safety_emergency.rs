@@ -107,6 +107,8 @@ fn scenario() -> Scenario {
         route: vec![],
         duration,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     }
 }

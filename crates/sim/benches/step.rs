@@ -68,6 +68,8 @@ fn scenario() -> Scenario {
         route: vec![],
         duration: 60.0,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: Default::default(),
     }
 }

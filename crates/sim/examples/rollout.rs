@@ -118,6 +118,8 @@ fn build_scenario() -> Scenario {
             lane: LaneId(0),
             s: 320.0,
         }],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata,
     }
 }

@@ -4,15 +4,20 @@ use crate::geometry::{OrientedBox, Pose};
 use crate::idm::IdmParams;
 use serde::{Deserialize, Serialize};
 
-/// What an agent is. Trucks are vehicles for every metric; the kind only
-/// matters for descriptions ("this truck") and for vulnerable road users.
+/// What an agent is. Trucks, buses and motorcycles are vehicles for every
+/// metric (nuPlan's `VEHICLE` category covers them); the kind only matters
+/// for descriptions ("this truck", "the bus") and for vulnerable road users.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AgentKind {
     /// A passenger car, van or similar.
     Vehicle,
-    /// A truck or bus.
+    /// A truck (lorry, articulated or rigid).
     Truck,
+    /// A bus or coach.
+    Bus,
+    /// A motorcycle or scooter with its rider.
+    Motorcycle,
     /// A bicycle with its rider.
     Cyclist,
     /// A pedestrian.
@@ -22,11 +27,15 @@ pub enum AgentKind {
 }
 
 impl AgentKind {
-    /// Vehicles and trucks.
+    /// Cars, trucks, buses and motorcycles: what IDM can drive.
     pub fn is_vehicle(self) -> bool {
-        matches!(self, AgentKind::Vehicle | AgentKind::Truck)
+        matches!(
+            self,
+            AgentKind::Vehicle | AgentKind::Truck | AgentKind::Bus | AgentKind::Motorcycle
+        )
     }
-    /// Pedestrians and cyclists (nuPlan's vulnerable road users).
+    /// Pedestrians and cyclists (nuPlan's vulnerable road users:
+    /// `PEDESTRIAN` and `BICYCLE`; motorcycles count as vehicles there).
     pub fn is_vulnerable(self) -> bool {
         matches!(self, AgentKind::Cyclist | AgentKind::Pedestrian)
     }

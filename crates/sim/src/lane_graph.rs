@@ -8,7 +8,14 @@
 //!
 //! **Travel direction.** A lane is travelled in the direction of increasing
 //! arc length along its centerline. `left` and `right` link same-direction
-//! neighbours only; lanes of the opposite direction are not neighbours.
+//! neighbours only; lanes of the opposite direction are not neighbours, but
+//! a lane may name the opposite-direction lane on its left
+//! (`left_opposite`, the other carriageway of an undivided road).
+//!
+//! **Ending lanes.** A lane without successors ends where its centerline
+//! ends. When it ends beside a lane that goes on (a lane drop, the end of an
+//! on-ramp's acceleration lane) it names that lane in `merges_into`: traffic
+//! in it must merge there before the end, or stop.
 
 use crate::frenet::{self, Frenet};
 use crate::geometry::{BandedPolygon, Polygon, Pose, Vec2, wrap_angle};
@@ -80,6 +87,14 @@ pub struct Lane {
     /// Lanes this one continues.
     #[serde(default)]
     pub predecessors: Vec<LaneId>,
+    /// The opposite-direction lane on this lane's left, if any (format
+    /// version 2). Not a neighbour: no lane change leads into it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub left_opposite: Option<LaneId>,
+    /// For a lane that ends (no successors): the same-direction neighbour
+    /// its traffic merges into before the end (format version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merges_into: Option<LaneId>,
 }
 
 impl Lane {
@@ -237,6 +252,8 @@ impl LaneGraph {
             let mut links: Vec<(String, LaneId)> = Vec::new();
             links.extend(lane.left.map(|l| ("left".to_string(), l)));
             links.extend(lane.right.map(|l| ("right".to_string(), l)));
+            links.extend(lane.left_opposite.map(|l| ("left_opposite".to_string(), l)));
+            links.extend(lane.merges_into.map(|l| ("merges_into".to_string(), l)));
             links.extend(
                 lane.successors
                     .iter()
@@ -265,6 +282,31 @@ impl LaneGraph {
                     index,
                     field: "right",
                     why: format!("{r} is both the left and the right neighbour"),
+                });
+            }
+            if let Some(m) = lane.merges_into {
+                if !lane.successors.is_empty() {
+                    return Err(MapError::BadNeighbour {
+                        index,
+                        field: "merges_into",
+                        why: format!("{} has successors, so it does not end", lane.id),
+                    });
+                }
+                if lane.left != Some(m) && lane.right != Some(m) {
+                    return Err(MapError::BadNeighbour {
+                        index,
+                        field: "merges_into",
+                        why: format!("{m} is not a same-direction neighbour of {}", lane.id),
+                    });
+                }
+            }
+            if let Some(o) = lane.left_opposite
+                && (o == lane.id || lane.left == Some(o) || lane.right == Some(o))
+            {
+                return Err(MapError::BadNeighbour {
+                    index,
+                    field: "left_opposite",
+                    why: format!("{o} cannot be both opposite and a same-direction lane"),
                 });
             }
             if lane.left == Some(lane.id) || lane.right == Some(lane.id) {
@@ -391,6 +433,18 @@ impl LaneGraph {
     /// Extra drivable areas beyond the lanes.
     pub fn extra_drivable(&self) -> &[Polygon] {
         &self.extra_drivable
+    }
+
+    /// Where lane `id` ends and what it merges into: `Some((length,
+    /// target))` for a lane without successors that has a `merges_into`
+    /// neighbour, `None` for a lane that goes on (or ends at the map's
+    /// edge).
+    pub fn lane_end(&self, id: LaneId) -> Option<(f64, LaneId)> {
+        let lane = self.get(id)?;
+        if !lane.successors.is_empty() {
+            return None;
+        }
+        lane.merges_into.map(|m| (lane.length(), m))
     }
 
     /// Lane index counted from the right (0 = rightmost).
@@ -578,6 +632,8 @@ pub fn road_from_reference(
                 right: (i > 0).then(|| LaneId(i as u32 - 1)),
                 successors: vec![],
                 predecessors: vec![],
+                left_opposite: None,
+                merges_into: None,
             }
         })
         .collect();

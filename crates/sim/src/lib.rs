@@ -27,7 +27,9 @@ pub use agent::{AgentKind, AgentPolicy, AgentSpec, AgentState, Recording, Tracke
 pub use ego::{EgoCommand, EgoState, KinematicBicycle, VehicleParams};
 pub use geometry::{OrientedBox, Polygon, Pose, Vec2};
 pub use lane_graph::{Lane, LaneGraph, LaneId, MapSpec};
-pub use scenario::{DT, EgoSpec, PointOfInterest, Scenario, ScenarioError};
+pub use scenario::{
+    DT, EgoSpec, PointOfInterest, Scenario, ScenarioError, SignalState, StopLine, TrafficLight,
+};
 pub use scene_graph::{LaneSlot, SceneGraph, Side};
 pub use simulation::{History, Observation, Simulation, TrafficMode};
 pub use trajectory::{Trajectory, TrajectoryPoint};

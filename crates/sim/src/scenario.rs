@@ -2,6 +2,12 @@
 //! the agents with their recordings, the ego's start, the expert, the route,
 //! the points of interest and free-form metadata.
 //!
+//! **Version 2** (this build) adds to version 1: the agent kinds `bus` and
+//! `motorcycle`; lanes' `left_opposite` (the opposite-direction lane on the
+//! left) and `merges_into` (what an ending lane merges into); and the
+//! optional `traffic_lights` and `stop_lines`, carried as data. A file of
+//! another version is refused before anything else is read.
+//!
 //! Loading never panics: syntax and type errors come back with the JSON path
 //! of the offending value (`map.lanes[3].centerline: needs at least 2
 //! points, got 1`), semantic errors likewise.
@@ -15,7 +21,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The scenario format version this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Simulation step (s), nuPlan's 10 Hz.
 pub const DT: f64 = 0.1;
@@ -27,6 +33,54 @@ pub struct PointOfInterest {
     /// Name used by instructions and the DSL (`dist_to("pharmacy")`).
     pub name: String,
     /// The lane the place is beside (usually the rightmost).
+    pub lane: LaneId,
+    /// Arc length along that lane (m).
+    pub s: f64,
+}
+
+/// The state of a traffic light at one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SignalState {
+    /// Go.
+    Green,
+    /// About to turn red.
+    Yellow,
+    /// Stop.
+    Red,
+    /// Not known (not observed at this step).
+    Unknown,
+}
+
+/// A traffic light controlling a lane at a position along it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrafficLight {
+    /// Identifier, unique among the scenario's lights.
+    pub id: u32,
+    /// The lane it controls.
+    pub lane: LaneId,
+    /// Arc length along that lane where traffic must stop on red (m).
+    pub s: f64,
+    /// Its state per step from step 0; the last state holds after the end.
+    pub states: Vec<SignalState>,
+}
+
+impl TrafficLight {
+    /// The light's state at `step` (the last recorded one after the end).
+    pub fn state_at(&self, step: u32) -> Option<SignalState> {
+        self.states
+            .get(step as usize)
+            .or(self.states.last())
+            .copied()
+    }
+}
+
+/// A stop line across a lane (a stop sign or a light's line).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopLine {
+    /// The lane it crosses.
     pub lane: LaneId,
     /// Arc length along that lane (m).
     pub s: f64,
@@ -70,6 +124,12 @@ pub struct Scenario {
     /// Named places.
     #[serde(default)]
     pub pois: Vec<PointOfInterest>,
+    /// Traffic lights (format version 2), carried as data.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub traffic_lights: Vec<TrafficLight>,
+    /// Stop lines (format version 2), carried as data.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stop_lines: Vec<StopLine>,
     /// Free-form metadata: generator seed and version, source, tags.
     #[serde(default)]
     pub metadata: BTreeMap<String, serde_json::Value>,
@@ -116,6 +176,14 @@ impl ScenarioError {
 impl Scenario {
     /// Parses and validates a scenario from JSON text.
     pub fn from_json_str(text: &str) -> Result<Self, ScenarioError> {
+        // The version first, so a file of another version is refused with
+        // that reason rather than with whatever field it lacks or adds.
+        if let Ok(probe) = serde_json::from_str::<VersionProbe>(text)
+            && let Some(v) = probe.version
+            && v != FORMAT_VERSION
+        {
+            return Err(unsupported_version(v));
+        }
         let de = &mut serde_json::Deserializer::from_str(text);
         let scenario: Scenario =
             serde_path_to_error::deserialize(de).map_err(|e| ScenarioError::Syntax {
@@ -171,13 +239,7 @@ impl Scenario {
     /// Checks the invariants serde cannot express. Returns the first error.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         if self.version != FORMAT_VERSION {
-            return Err(ScenarioError::invalid(
-                "version",
-                format!(
-                    "unsupported format version {}, this build reads {FORMAT_VERSION}",
-                    self.version
-                ),
-            ));
+            return Err(unsupported_version(self.version));
         }
         if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
             return Err(ScenarioError::invalid(
@@ -296,8 +358,67 @@ impl Scenario {
                 ));
             }
         }
+        let mut light_ids = std::collections::HashSet::new();
+        for (i, light) in self.traffic_lights.iter().enumerate() {
+            let path = format!("traffic_lights[{i}]");
+            if !light_ids.insert(light.id) {
+                return Err(ScenarioError::invalid(
+                    format!("{path}.id"),
+                    format!("duplicate traffic light id {}", light.id),
+                ));
+            }
+            validate_on_lane(&map, light.lane, light.s, &path)?;
+            if light.states.is_empty() {
+                return Err(ScenarioError::invalid(
+                    format!("{path}.states"),
+                    "needs at least 1 state",
+                ));
+            }
+        }
+        for (i, line) in self.stop_lines.iter().enumerate() {
+            validate_on_lane(&map, line.lane, line.s, &format!("stop_lines[{i}]"))?;
+        }
         Ok(())
     }
+}
+
+/// Only the version, read before the rest.
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: Option<u32>,
+}
+
+fn unsupported_version(v: u32) -> ScenarioError {
+    ScenarioError::invalid(
+        "version",
+        format!(
+            "unsupported format version {v}, this build reads version {FORMAT_VERSION} \
+             (regenerate or convert the file)"
+        ),
+    )
+}
+
+/// A lane that exists and an arc length on it, for `{path}.lane` and
+/// `{path}.s`.
+fn validate_on_lane(
+    map: &LaneGraph,
+    lane: LaneId,
+    s: f64,
+    path: &str,
+) -> Result<(), ScenarioError> {
+    let Some(l) = map.get(lane) else {
+        return Err(ScenarioError::invalid(
+            format!("{path}.lane"),
+            format!("unknown {lane}"),
+        ));
+    };
+    if !(s.is_finite() && s >= 0.0 && s <= l.length()) {
+        return Err(ScenarioError::invalid(
+            format!("{path}.s"),
+            format!("must lie on the lane, in [0, {:.1}] m, got {s}", l.length()),
+        ));
+    }
+    Ok(())
 }
 
 /// serde_path_to_error writes `?` for a position it cannot name (between
@@ -413,6 +534,8 @@ mod tests {
                 lane: LaneId(0),
                 s: 150.0,
             }],
+            traffic_lights: vec![],
+            stop_lines: vec![],
             metadata: BTreeMap::new(),
         }
     }

@@ -151,6 +151,14 @@ pub const CUT_IN_SAFE_DECEL: f64 = 3.0;
 /// Lateral speed over the lane above which a replaying agent counts as
 /// changing lanes (m/s).
 pub const CHANGE_LATERAL_SPEED: f64 = 0.2;
+/// An IDM agent in a lane that ends (a lane with `merges_into`) looks for a
+/// gap in the lane it merges into once it is this close to the end (m); the
+/// end itself is a standstill obstacle it stops at when no gap comes.
+pub const MERGE_ZONE: f64 = 250.0;
+/// Hardest braking a merge may ask of the merging agent behind its new
+/// leader, and of its new follower (IDM with nuPlan's agent defaults), as
+/// MOBIL's b_safe (m/s², positive): [`CUT_IN_SAFE_DECEL`].
+pub const MERGE_SAFE_DECEL: f64 = CUT_IN_SAFE_DECEL;
 
 impl Simulation {
     /// Starts a run of `scenario` on `map` (built from the scenario; shared
@@ -440,18 +448,71 @@ impl Simulation {
         None
     }
 
-    /// One IDM tick of agent `a` from (lane, s, d).
+    /// The lane an IDM agent at (lane, s) merges into before its lane
+    /// ends, when it is within [`MERGE_ZONE`] of the end and the merge is
+    /// safe (MOBIL's criterion): its (lane, s, d) there.
+    fn merge_target(
+        &self,
+        occ: &[Vec<Occupant>],
+        a: &AgentRuntime,
+        lane: usize,
+        s: f64,
+    ) -> Option<(usize, f64, f64)> {
+        let here = &self.map.lanes()[lane];
+        let (end, target) = self.map.lane_end(here.id)?;
+        if end - s > MERGE_ZONE {
+            return None;
+        }
+        let t = self.map.position(target)?;
+        let f = self.map.lanes()[t].to_frenet(&a.state.pose);
+        let v = a.state.v;
+        let v0 = a
+            .idm
+            .target_speed
+            .unwrap_or(self.map.lanes()[t].speed_limit);
+        if let Some(lead) = self.leader(occ, t, f.s, a.half_length)
+            && (lead.gap < 2.0 + 0.3 * v
+                || a.idm.accel(v, v0, Some((lead.gap, lead.v))) < -MERGE_SAFE_DECEL)
+        {
+            return None;
+        }
+        let list = &occ[t];
+        let k = list.partition_point(|o| o.s < f.s);
+        if let Some(follower) = k.checked_sub(1).map(|j| list[j]) {
+            let gap = f.s - follower.s - follower.half_length - a.half_length;
+            let limit = self.map.lanes()[t].speed_limit;
+            if gap < 2.0 + 0.5 * follower.v
+                || IdmParams::NUPLAN_AGENT.accel(follower.v, limit, Some((gap, v)))
+                    < -MERGE_SAFE_DECEL
+            {
+                return None;
+            }
+        }
+        Some((t, f.s, f.d))
+    }
+
+    /// One IDM tick of agent `a` from (lane, s, d). In a lane that ends it
+    /// merges into the lane named by `merges_into` when a safe gap comes
+    /// ([`Simulation::merge_target`]), and otherwise treats the lane's end
+    /// as a standstill obstacle.
     fn idm_step(
         &self,
         occ: &[Vec<Occupant>],
         a: &AgentRuntime,
         (lane, s, d): (usize, f64, f64),
     ) -> (AgentState, Motion) {
+        let (lane, s, d) = self.merge_target(occ, a, lane, s).unwrap_or((lane, s, d));
         let lanes = self.map.lanes();
         let v0 = a.idm.target_speed.unwrap_or(lanes[lane].speed_limit);
-        let leader = self
+        let mut leader = self
             .leader(occ, lane, s, a.half_length)
             .map(|l| (l.gap, l.v));
+        if let Some((end, _)) = self.map.lane_end(lanes[lane].id) {
+            let gap = end - s - a.half_length;
+            if leader.is_none_or(|(g, _)| gap < g) {
+                leader = Some((gap, 0.0));
+            }
+        }
         let acc = a.idm.accel(a.state.v, v0, leader);
         let v = (a.state.v + acc * DT).max(0.0);
         let mut s = s + 0.5 * (a.state.v + v) * DT;

@@ -594,6 +594,8 @@ fn progress_follows_the_route_lanes() {
         right: None,
         successors: succ,
         predecessors: pred,
+        left_opposite: None,
+        merges_into: None,
     };
     let map = LaneGraph::new(MapSpec {
         lanes: vec![
@@ -815,6 +817,8 @@ fn simulate(agents: Vec<point_sim::agent::AgentSpec>) -> (History, LaneGraph, Ve
         route: vec![LaneId(0)],
         duration: 8.0,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: Default::default(),
     };
     let map = scenario.build_map().unwrap();

@@ -76,7 +76,60 @@ fn valid() -> Scenario {
             lane: LaneId(0),
             s: 150.0,
         }],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata,
+    }
+}
+
+/// The valid scenario with every format-version-2 field in use: a bus and a
+/// motorcycle, an opposite-direction lane on the left, a right lane that
+/// ends at 120 m and merges into lane 1, a traffic light and a stop line.
+fn valid_v2() -> Scenario {
+    use point_sim::lane_graph::{Lane, LaneKind};
+    use point_sim::polyline::Polyline;
+    use point_sim::{SignalState, StopLine, TrafficLight, Vec2};
+    let mut s = valid();
+    s.map.lanes[0].centerline =
+        Polyline::straight(Vec2::new(0.0, 0.0), Vec2::new(120.0, 0.0)).unwrap();
+    s.map.lanes[0].merges_into = Some(LaneId(1));
+    s.map.lanes[1].left_opposite = Some(LaneId(2));
+    s.map.lanes.push(Lane {
+        id: LaneId(2),
+        kind: LaneKind::Lane,
+        centerline: Polyline::straight(Vec2::new(200.0, 7.0), Vec2::new(0.0, 7.0)).unwrap(),
+        width: 3.5,
+        boundaries: None,
+        speed_limit: 15.0,
+        left: None,
+        right: None,
+        successors: vec![],
+        predecessors: vec![],
+        left_opposite: Some(LaneId(1)),
+        merges_into: None,
+    });
+    s.agents[0].kind = AgentKind::Bus;
+    s.agents[1].kind = AgentKind::Motorcycle;
+    s.pois[0].s = 100.0;
+    s.traffic_lights = vec![TrafficLight {
+        id: 4,
+        lane: LaneId(1),
+        s: 180.0,
+        states: vec![SignalState::Green, SignalState::Yellow, SignalState::Red],
+    }];
+    s.stop_lines = vec![StopLine {
+        lane: LaneId(1),
+        s: 178.0,
+    }];
+    s
+}
+
+fn v2_error_after(edit: impl FnOnce(&mut Value)) -> String {
+    let mut v: Value = serde_json::from_str(&valid_v2().to_json_string()).unwrap();
+    edit(&mut v);
+    match Scenario::from_json_str(&v.to_string()) {
+        Ok(_) => panic!("the edited scenario was accepted"),
+        Err(e) => e.to_string(),
     }
 }
 
@@ -113,10 +166,11 @@ fn the_valid_scenario_round_trips() {
 
 #[test]
 fn version_and_duration_errors() {
-    let e = error_after(|v| v["version"] = json!(2));
+    let e = error_after(|v| v["version"] = json!(3));
     assert_eq!(
         e,
-        "version: unsupported format version 2, this build reads 1"
+        "version: unsupported format version 3, this build reads version 2 \
+         (regenerate or convert the file)"
     );
     starts(
         &error_after(|v| v["duration"] = json!(-1.0)),
@@ -507,4 +561,134 @@ proptest! {
             Err(e) => prop_assert!(!e.to_string().is_empty()),
         }
     }
+}
+
+#[test]
+fn version_1_files_are_refused_with_the_version_this_build_reads() {
+    assert_eq!(FORMAT_VERSION, 2);
+    // A version-1 file, even one that also lacks nothing version 2 needs.
+    let e = error_after(|v| v["version"] = json!(1));
+    assert_eq!(
+        e,
+        "version: unsupported format version 1, this build reads version 2 \
+         (regenerate or convert the file)"
+    );
+    // The version is checked before the rest: a field version 1 did not
+    // know about is not what the error talks about.
+    let e = error_after(|v| {
+        v["version"] = json!(1);
+        v["unknown_field"] = json!(true);
+    });
+    starts(&e, "version: unsupported format version 1");
+}
+
+#[test]
+fn version_2_fields_round_trip() {
+    let s = valid_v2();
+    let text = s.to_json_string();
+    let back = Scenario::from_json_str(&text).unwrap();
+    assert_eq!(back, s);
+    assert_eq!(back.to_json_string(), text);
+    let v: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["agents"][0]["kind"], json!("bus"));
+    assert_eq!(v["agents"][1]["kind"], json!("motorcycle"));
+    assert_eq!(v["map"]["lanes"][0]["merges_into"], json!(1));
+    assert_eq!(v["map"]["lanes"][1]["left_opposite"], json!(2));
+    assert_eq!(
+        v["traffic_lights"][0]["states"],
+        json!(["green", "yellow", "red"])
+    );
+    assert_eq!(v["stop_lines"][0], json!({"lane": 1, "s": 178.0}));
+    // Absent optional fields are not written (version-2 files without
+    // them look like version-1 files but for the version).
+    let plain: Value = valid_json();
+    assert!(plain.get("traffic_lights").is_none());
+    assert!(plain.get("stop_lines").is_none());
+    assert!(plain["map"]["lanes"][0].get("merges_into").is_none());
+    assert!(plain["map"]["lanes"][0].get("left_opposite").is_none());
+    // The light's state per step, the last one holding.
+    let light = &back.traffic_lights[0];
+    assert_eq!(light.state_at(1), Some(point_sim::SignalState::Yellow));
+    assert_eq!(light.state_at(99), Some(point_sim::SignalState::Red));
+    // The ending lane is known to the map.
+    let map = back.build_map().unwrap();
+    assert_eq!(map.lane_end(LaneId(0)), Some((120.0, LaneId(1))));
+    assert_eq!(map.lane_end(LaneId(1)), None);
+}
+
+#[test]
+fn agent_kinds_of_version_2() {
+    use point_sim::AgentKind as K;
+    for (k, vehicle, vulnerable) in [
+        (K::Vehicle, true, false),
+        (K::Truck, true, false),
+        (K::Bus, true, false),
+        (K::Motorcycle, true, false),
+        (K::Cyclist, false, true),
+        (K::Pedestrian, false, true),
+        (K::StaticObject, false, false),
+    ] {
+        assert_eq!(k.is_vehicle(), vehicle, "{k:?}");
+        assert_eq!(k.is_vulnerable(), vulnerable, "{k:?}");
+    }
+    starts(
+        &v2_error_after(|v| v["agents"][0]["kind"] = json!("tram")),
+        "agents[0].kind: unknown variant `tram`",
+    );
+}
+
+#[test]
+fn invalid_version_2_values_name_their_path() {
+    assert_eq!(
+        v2_error_after(|v| v["map"]["lanes"][1]["left_opposite"] = json!(7)),
+        "map: lanes[1].left_opposite: unknown lane id 7"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["map"]["lanes"][1]["left_opposite"] = json!(0)),
+        "map: lanes[1].left_opposite: lane 0 cannot be both opposite and a same-direction lane"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["map"]["lanes"][0]["merges_into"] = json!(2)),
+        "map: lanes[0].merges_into: lane 2 is not a same-direction neighbour of lane 0"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["map"]["lanes"][0]["successors"] = json!([1])),
+        "map: lanes[0].merges_into: lane 0 has successors, so it does not end"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["traffic_lights"][0]["lane"] = json!(9)),
+        "traffic_lights[0].lane: unknown lane 9"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["traffic_lights"][0]["s"] = json!(201.0)),
+        "traffic_lights[0].s: must lie on the lane, in [0, 200.0] m, got 201"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["traffic_lights"][0]["states"] = json!([])),
+        "traffic_lights[0].states: needs at least 1 state"
+    );
+    starts(
+        &v2_error_after(|v| v["traffic_lights"][0]["states"][1] = json!("blue")),
+        "traffic_lights[0].states[1]: unknown variant `blue`",
+    );
+    assert_eq!(
+        v2_error_after(|v| {
+            let dup = v["traffic_lights"][0].clone();
+            v["traffic_lights"].as_array_mut().unwrap().push(dup);
+        }),
+        "traffic_lights[1].id: duplicate traffic light id 4"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["stop_lines"][0]["s"] = json!(-1.0)),
+        "stop_lines[0].s: must lie on the lane, in [0, 200.0] m, got -1"
+    );
+    assert_eq!(
+        v2_error_after(|v| v["stop_lines"][0]["lane"] = json!(5)),
+        "stop_lines[0].lane: unknown lane 5"
+    );
+    // The ending lane is 120 m long: a stop line beyond its end is off it.
+    assert_eq!(
+        v2_error_after(|v| v["stop_lines"][0] = json!({"lane": 0, "s": 150.0})),
+        "stop_lines[0].s: must lie on the lane, in [0, 120.0] m, got 150"
+    );
 }

@@ -30,6 +30,8 @@ fn scenario(map: MapSpec, ego: EgoState, agents: Vec<AgentSpec>, duration: f64) 
         route: vec![],
         duration,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     }
 }
@@ -514,6 +516,8 @@ fn straight_then_curve(curve_limit: f64) -> MapSpec {
         right: None,
         successors: vec![],
         predecessors: vec![LaneId(0)],
+        left_opposite: None,
+        merges_into: None,
     });
     map
 }

@@ -65,7 +65,7 @@ use super::situations::{self, StartFacts};
 use super::start::{
     META_ALT_EXPERTS, META_EGO_LANE, META_START_LANES, blocking_agent, start_lanes,
 };
-use super::traffic::{Driver, Road, Sample, TrafficLog, TrafficSim, Vehicle};
+use super::traffic::{Driver, Road, Sample, Script, TrafficLog, TrafficSim, Vehicle};
 use point_sim::idm::IdmParams;
 use point_sim::lane_graph::road_from_reference;
 use point_sim::polyline::Polyline;
@@ -80,13 +80,13 @@ use serde_json::{Value, json};
 use std::collections::BTreeMap;
 
 /// Version of the generator; bump it whenever its output changes.
-pub const GENERATOR_VERSION: u32 = 2;
+pub const GENERATOR_VERSION: u32 = 3;
 /// Generator name stored in the metadata.
 pub const GENERATOR_NAME: &str = "point-bench dataset::generator";
 /// Seed of the whole dataset; recipe seeds derive from it.
 pub const DATASET_SEED: u64 = 0x504f_494e_5421;
 /// Number of scenarios in the dataset.
-pub const SCENARIO_COUNT: usize = 160;
+pub const SCENARIO_COUNT: usize = 280;
 /// Attempts per recipe before giving up.
 pub const MAX_ATTEMPTS: u32 = 80;
 /// Rear-axle arc length of the ego's start along the reference line (m).
@@ -95,6 +95,10 @@ pub const START_S: f64 = 140.0;
 pub const TRAFFIC_AHEAD: f64 = 260.0;
 /// Hardest braking an expert may need (m/s², positive).
 pub const EXPERT_MAX_BRAKE: f64 = 5.0;
+/// Hardest braking an expert may need in the families built around braking
+/// (cut-in, hard-braking leader, stop-and-go, lane drop), below the
+/// physical limit [`IdmParams::MAX_BRAKE`] (m/s², positive).
+pub const EXPERT_MAX_BRAKE_HARD: f64 = 7.0;
 /// Short scenario duration (s).
 pub const SHORT_DURATION: f64 = 20.0;
 /// Long scenario duration, for pairs that need it (s).
@@ -141,6 +145,29 @@ pub enum Template {
     /// Points of interest ahead and a slow vehicle or truck to overtake in
     /// one of the two rightmost lanes (overtake, then pull over); 45 s long.
     PoiLeader,
+    /// A slow bus ahead in a start lane with a lane to its left.
+    BusLeader,
+    /// A stopped (broken-down) vehicle ahead in a start lane with a lane to
+    /// its left.
+    StoppedVehicle,
+    /// A faster car in a neighbour lane cuts in ahead of a start lane's ego
+    /// at a short gap early in the run, then brakes.
+    CutIn,
+    /// The leader ahead in a start lane, at a short headway, brakes hard
+    /// early in the run.
+    HardBrakingLeader,
+    /// The rightmost lane ends ahead (a lane drop): its traffic, one car
+    /// just ahead of the ego in the lane to its left included, merges.
+    LaneDrop,
+    /// A stop-and-go wave ahead in a start lane.
+    StopAndGo,
+    /// A slow truck just ahead in a neighbour lane of a start lane.
+    SlowTruckTargetLane,
+    /// A car in a neighbour lane alongside-behind the ego: in its blind
+    /// spot.
+    BlindSpot,
+    /// An aggressive driver close behind the ego.
+    Tailgater,
 }
 
 impl Template {
@@ -155,6 +182,46 @@ impl Template {
             Template::DenseLane => "dense_lane",
             Template::Poi => "poi",
             Template::PoiLeader => "poi_leader",
+            Template::BusLeader => "bus_leader",
+            Template::StoppedVehicle => "stopped_vehicle",
+            Template::CutIn => "cut_in",
+            Template::HardBrakingLeader => "hard_braking_leader",
+            Template::LaneDrop => "lane_drop",
+            Template::StopAndGo => "stop_and_go",
+            Template::SlowTruckTargetLane => "slow_truck_target_lane",
+            Template::BlindSpot => "blind_spot",
+            Template::Tailgater => "tailgater",
+        }
+    }
+
+    /// Whether the template is one of v3's harder-traffic families.
+    pub fn is_v3_family(self) -> bool {
+        Template::V3_FAMILIES.contains(&self)
+    }
+
+    /// v3's harder-traffic families.
+    pub const V3_FAMILIES: [Template; 9] = [
+        Template::BusLeader,
+        Template::StoppedVehicle,
+        Template::CutIn,
+        Template::HardBrakingLeader,
+        Template::LaneDrop,
+        Template::StopAndGo,
+        Template::SlowTruckTargetLane,
+        Template::BlindSpot,
+        Template::Tailgater,
+    ];
+
+    /// Hardest braking the template's experts may need (m/s², positive):
+    /// [`EXPERT_MAX_BRAKE`], or [`EXPERT_MAX_BRAKE_HARD`] for the families
+    /// built around braking.
+    pub fn expert_max_brake(self) -> f64 {
+        match self {
+            Template::CutIn
+            | Template::HardBrakingLeader
+            | Template::StopAndGo
+            | Template::LaneDrop => EXPERT_MAX_BRAKE_HARD,
+            _ => EXPERT_MAX_BRAKE,
         }
     }
 
@@ -221,10 +288,13 @@ pub fn splitmix64(x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The template pattern, repeated: per 16 scenarios 2 POI, 2 POI with a
-/// leader, 3 slow leader, 2 truck leader, 2 fast follower, 2 dense lane, 2
-/// truck beside, 1 plain.
-const PATTERN: [Template; 16] = [
+/// The template pattern, repeated: per 28 scenarios the 16 of v2 (2 POI, 2
+/// POI with a leader, 3 slow leader, 2 truck leader, 2 fast follower, 2
+/// dense lane, 2 truck beside, 1 plain) and 12 of the v3 families (2
+/// cut-in, 2 hard-braking leader, 2 lane drop, and one each of stop-and-go,
+/// slow truck in the target lane, blind spot, tailgater, bus leader and
+/// stopped vehicle).
+const PATTERN: [Template; 28] = [
     Template::Poi,
     Template::SlowLeader,
     Template::TruckLeader,
@@ -241,6 +311,18 @@ const PATTERN: [Template; 16] = [
     Template::DenseLane,
     Template::TruckAdjacent,
     Template::PoiLeader,
+    Template::CutIn,
+    Template::HardBrakingLeader,
+    Template::LaneDrop,
+    Template::StopAndGo,
+    Template::BusLeader,
+    Template::BlindSpot,
+    Template::CutIn,
+    Template::HardBrakingLeader,
+    Template::LaneDrop,
+    Template::SlowTruckTargetLane,
+    Template::StoppedVehicle,
+    Template::Tailgater,
 ];
 
 /// The dataset's recipes: [`SCENARIO_COUNT`] of them, templates from a
@@ -288,6 +370,52 @@ enum Role {
     /// A start lane with no ordinary traffic for a stretch ahead: room to
     /// accelerate (left of a slow leader: room to overtake).
     Open,
+    /// A slow bus ahead.
+    BusLeader,
+    /// A stopped vehicle ahead.
+    Stopped,
+    /// A start lane a car from a neighbour lane ([`Role::CutInSource`])
+    /// cuts into.
+    CutInTarget,
+    /// Holds the car that cuts in; not a start lane.
+    CutInSource,
+    /// A leader at a short headway that brakes hard.
+    HardBraking,
+    /// A stop-and-go wave ahead.
+    StopAndGo,
+    /// Holds a slow truck just ahead of the start; not a start lane.
+    SlowTruckBeside,
+    /// Holds a car alongside-behind the start; not a start lane.
+    BlindSpotCar,
+    /// A tailgater behind.
+    Tailgater,
+    /// The rightmost lane, which ends ahead (lane drop).
+    Ending,
+    /// The lane the ending lane merges into, with a car merging in ahead.
+    MergeTarget,
+}
+
+impl Role {
+    /// Whether an ego may start in a lane with this role.
+    fn is_start(self) -> bool {
+        !matches!(
+            self,
+            Role::Dense
+                | Role::TruckBeside
+                | Role::CutInSource
+                | Role::SlowTruckBeside
+                | Role::BlindSpotCar
+        )
+    }
+
+    /// A slow or stopped vehicle ahead that the lane to the left lets one
+    /// overtake.
+    fn is_overtake(self) -> bool {
+        matches!(
+            self,
+            Role::SlowLeader | Role::TruckLeader | Role::BusLeader | Role::Stopped
+        )
+    }
 }
 
 struct Layout {
@@ -308,6 +436,9 @@ struct Layout {
     /// along the rightmost lane (m).
     pois: Vec<(&'static str, f64)>,
     default_lane: usize,
+    /// Where the rightmost lane ends, ahead of the ego's rear axle along it
+    /// (physical m), in the lane-drop family.
+    lane_end: Option<f64>,
 }
 
 /// A vehicle being placed, before ids are assigned.
@@ -381,8 +512,12 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
     let limit = round3(limit_kmh as f64 / 3.6);
     let long = match t {
         Template::Poi | Template::PoiLeader => true,
-        Template::SlowLeader | Template::TruckLeader => rng.random_bool(LONG_OVERTAKE_P),
+        Template::SlowLeader
+        | Template::TruckLeader
+        | Template::BusLeader
+        | Template::StoppedVehicle => rng.random_bool(LONG_OVERTAKE_P),
         Template::Plain => lanes >= 4 && rng.random_bool(0.6),
+        Template::StopAndGo | Template::LaneDrop => true,
         _ => false,
     };
     // Some POI and truck scenarios are longer still, for three-behaviour
@@ -423,7 +558,63 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
             .collect()
     };
     let mut primary: Option<usize> = None;
+    let mut lane_end = None;
+    // A start lane and a neighbour of it, for the families with a vehicle
+    // in the neighbour lane.
+    let beside = |rng: &mut ChaCha8Rng| -> (usize, usize) {
+        let l = rng.random_range(0..lanes);
+        let n = if l == 0 || (l + 1 < lanes && rng.random_bool(0.5)) {
+            l + 1
+        } else {
+            l - 1
+        };
+        (l, n)
+    };
     match t {
+        Template::BusLeader | Template::StoppedVehicle => {
+            primary = pick(rng, &free(&roles, &|l| l + 1 < lanes));
+            if let Some(l) = primary {
+                roles[l] = if t == Template::BusLeader {
+                    Role::BusLeader
+                } else {
+                    Role::Stopped
+                };
+                roles[l + 1] = Role::Open;
+            }
+        }
+        Template::CutIn => {
+            let (l, n) = beside(rng);
+            roles[l] = Role::CutInTarget;
+            roles[n] = Role::CutInSource;
+            primary = Some(l);
+        }
+        Template::SlowTruckTargetLane | Template::BlindSpot => {
+            let (l, n) = beside(rng);
+            roles[n] = if t == Template::BlindSpot {
+                Role::BlindSpotCar
+            } else {
+                Role::SlowTruckBeside
+            };
+            primary = Some(l);
+        }
+        Template::HardBrakingLeader | Template::StopAndGo | Template::Tailgater => {
+            primary = pick(rng, &free(&roles, &|_| true));
+            if let Some(l) = primary {
+                roles[l] = match t {
+                    Template::HardBrakingLeader => Role::HardBraking,
+                    Template::StopAndGo => Role::StopAndGo,
+                    _ => Role::Tailgater,
+                };
+            }
+        }
+        Template::LaneDrop => {
+            roles[0] = Role::Ending;
+            roles[1] = Role::MergeTarget;
+            primary = Some(rng.random_range(0..2));
+            lane_end = Some(round3(
+                (limit * rng.random_range(9.0..14.0)).clamp(150.0, 400.0),
+            ));
+        }
         Template::Plain => {
             primary = pick(rng, &free(&roles, &|_| true));
             if let Some(l) = primary {
@@ -523,7 +714,7 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
             v.push(3);
         }
         v
-    } else if rng.random_bool(0.5) {
+    } else if !t.is_v3_family() && rng.random_bool(0.5) {
         vec![weighted(
             rng,
             &[(0, 0.35), (1, 0.3), (2, 0.1), (3, 0.05), (4, 0.2)],
@@ -571,13 +762,11 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
     }
     // The lane left of a slow leader or truck is open: room to overtake.
     for l in 0..lanes.saturating_sub(1) {
-        if matches!(roles[l], Role::SlowLeader | Role::TruckLeader) && roles[l + 1] == Role::Free {
+        if roles[l].is_overtake() && roles[l + 1] == Role::Free {
             roles[l + 1] = Role::Open;
         }
     }
-    let starts: Vec<usize> = (0..lanes)
-        .filter(|&l| !matches!(roles[l], Role::Dense | Role::TruckBeside))
-        .collect();
+    let starts: Vec<usize> = (0..lanes).filter(|&l| roles[l].is_start()).collect();
     let default_lane = match primary {
         Some(l) if starts.contains(&l) => l,
         _ if t.has_pois() => *starts.last().expect("a start lane exists"),
@@ -602,6 +791,7 @@ fn layout(recipe: &Recipe, rng: &mut ChaCha8Rng) -> Layout {
         },
         pois,
         default_lane,
+        lane_end,
     }
 }
 
@@ -614,7 +804,7 @@ fn keeps_lane(lay: &Layout, b: &Build, lane: usize, s: f64) -> bool {
     let near = s > b.at(lane, -90.0) && s < open_end;
     let beside_open = (lane > 0 && lay.roles[lane - 1] == Role::Open)
         || (lane + 1 < lay.lanes && lay.roles[lane + 1] == Role::Open);
-    let queue = matches!(lay.roles[lane], Role::SlowLeader | Role::TruckLeader) && s < START_S;
+    let queue = lay.roles[lane].is_overtake() && s < START_S;
     (beside_open && near) || queue
 }
 
@@ -717,6 +907,22 @@ impl Build {
         v: f64,
         ghost: bool,
     ) {
+        self.add_scripted(kind, length, width, driver, lane, centre_dx, v, ghost, None);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn add_scripted(
+        &mut self,
+        kind: AgentKind,
+        length: f64,
+        width: f64,
+        driver: Driver,
+        lane: usize,
+        centre_dx: f64,
+        v: f64,
+        ghost: bool,
+        script: Option<Script>,
+    ) {
         let s = round3(self.at(lane, centre_dx));
         let half = 0.5 * length * self.per_metre(lane);
         self.blocked[lane].push((s - half, s + half));
@@ -732,6 +938,7 @@ impl Build {
                 v: round3(v),
                 initial_cooldown: 0.0,
                 ghost,
+                script,
             },
             fixed_speed: true,
         });
@@ -749,6 +956,7 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
         lane_count: lay.lanes,
         lane_width: lay.width,
         curvature: lay.curvature.clone(),
+        lane_ends: Vec::new(),
     };
     let reference = lay.curvature.reference(lay.length);
     let mut b = Build {
@@ -757,12 +965,19 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
         placed: Vec::new(),
         blocked: vec![Vec::new(); lay.lanes],
     };
+    if let Some(ahead) = lay.lane_end {
+        // The rightmost lane ends: no ordinary traffic from shortly before
+        // its end on.
+        let end = round3(b.at(0, ahead));
+        b.road.lane_ends = vec![Some(end)];
+        b.blocked[0].push((end - 40.0, f64::INFINITY));
+    }
     let (rear, front) = ego_extent();
     let v_e = lay.ego_speed;
     let limit = lay.limit;
     let pac = VehicleParams::PACIFICA;
     let starts: Vec<usize> = (0..lay.lanes)
-        .filter(|&l| !matches!(lay.roles[l], Role::Dense | Role::TruckBeside))
+        .filter(|&l| lay.roles[l].is_start())
         .collect();
     // Ghost egos and their clear regions (with 2 m of margin).
     for &l in &starts {
@@ -943,6 +1158,225 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
                 );
                 b.blocked[l].push(iv);
             }
+            Role::BusLeader => {
+                let len = uniform(&mut rng, 11.5, 13.5);
+                let gap = uniform(&mut rng, lay.leader_gap.0 - 5.0, lay.leader_gap.1);
+                let upper = (v_e - 2.5).clamp(3.0, 22.0);
+                let v = round3((limit * rng.random_range(0.45..0.7)).clamp(3.0, upper));
+                let dx = front + gap + len / 2.0;
+                b.add(AgentKind::Bus, len, 2.55, truck_driver(v), l, dx, v, false);
+                let iv = (b.at(l, 0.0), b.at(l, dx + len / 2.0 + 12.0 + 1.5 * v));
+                b.blocked[l].push(iv);
+            }
+            Role::Stopped => {
+                // Far enough that an IDM driver at the start speed stops
+                // without braking harder than the experts may.
+                let len = uniform(&mut rng, 4.3, 5.2);
+                let s_star = 2.0 + 1.5 * v_e + v_e * v_e / 3.46;
+                let gap = uniform(&mut rng, s_star / 1.6, s_star / 1.6 + 30.0).max(50.0);
+                let mut d = Driver::car(0.0);
+                d.may_change_lanes = false;
+                let dx = front + gap + len / 2.0;
+                b.add_scripted(
+                    AgentKind::Vehicle,
+                    len,
+                    uniform(&mut rng, 1.8, 2.0),
+                    d,
+                    l,
+                    dx,
+                    0.0,
+                    false,
+                    Some(Script::Stopped),
+                );
+                let iv = (b.at(l, 0.0), b.at(l, dx + len / 2.0 + 30.0));
+                b.blocked[l].push(iv);
+            }
+            Role::CutInTarget => {
+                // The car in the neighbour lane, faster than the ego, starts
+                // its change at `at`; half-way through it (its centre
+                // crossing into the ego lane) its rear is `gap_x` ahead of
+                // the ego's front. Then it brakes.
+                let n = if l + 1 < lay.lanes && lay.roles[l + 1] == Role::CutInSource {
+                    l + 1
+                } else {
+                    l - 1
+                };
+                let len = uniform(&mut rng, 4.3, 4.9);
+                let v_c = round3(v_e + rng.random_range(4.5..6.5));
+                let lct = uniform(&mut rng, 2.5, 3.2);
+                let at = uniform(&mut rng, 1.0, 2.5);
+                let gap_x = rng.random_range(5.0..11.0);
+                let g0 = gap_x - (v_c - v_e) * (at + lct / 2.0);
+                let dx = front + g0 + len / 2.0;
+                let d = Driver {
+                    headway: 0.8,
+                    min_gap: 1.5,
+                    max_accel: 2.0,
+                    comfortable_decel: 3.0,
+                    may_change_lanes: false,
+                    lane_change_time: lct,
+                    ..Driver::car(v_c)
+                };
+                let script = Script::CutIn {
+                    at,
+                    lane: l,
+                    decel: uniform(&mut rng, 3.5, 5.0),
+                    to: round3(v_e * rng.random_range(0.45..0.65)),
+                };
+                b.add_scripted(
+                    AgentKind::Vehicle,
+                    len,
+                    1.9,
+                    d,
+                    n,
+                    dx,
+                    v_c,
+                    false,
+                    Some(script),
+                );
+                let iv = (
+                    b.at(n, dx - len / 2.0 - 25.0),
+                    b.at(n, dx + len / 2.0 + 60.0),
+                );
+                b.blocked[n].push(iv);
+                let iv = (b.at(l, 0.0), b.at(l, front + 90.0 + 2.0 * v_c));
+                b.blocked[l].push(iv);
+            }
+            Role::CutInSource => {}
+            Role::HardBraking => {
+                let len = uniform(&mut rng, 4.3, 5.0);
+                let gap = 2.0 + v_e * rng.random_range(0.9..1.3);
+                let mut d = Driver::car(v_e);
+                d.may_change_lanes = false;
+                let script = Script::Brake {
+                    at: uniform(&mut rng, 1.5, 4.0),
+                    decel: uniform(&mut rng, 4.0, 6.0),
+                    to: round3(v_e * rng.random_range(0.0..0.35)),
+                    hold: uniform(&mut rng, 1.5, 3.5),
+                };
+                let dx = front + gap + len / 2.0;
+                b.add_scripted(
+                    AgentKind::Vehicle,
+                    len,
+                    uniform(&mut rng, 1.8, 2.0),
+                    d,
+                    l,
+                    dx,
+                    v_e,
+                    false,
+                    Some(script),
+                );
+                let iv = (b.at(l, 0.0), b.at(l, dx + len / 2.0 + 40.0 + 2.0 * v_e));
+                b.blocked[l].push(iv);
+            }
+            Role::StopAndGo => {
+                // A wave leader that stops and goes, and a short-headway car
+                // between it and the ego that passes the wave on.
+                let len1 = uniform(&mut rng, 4.3, 5.0);
+                let gap1 = uniform(&mut rng, 12.0, 22.0) + 0.8 * v_e;
+                let dx1 = front + gap1 + len1 / 2.0;
+                let mid = Driver {
+                    headway: 0.9,
+                    min_gap: 2.0,
+                    max_accel: 1.5,
+                    comfortable_decel: 2.5,
+                    may_change_lanes: false,
+                    ..Driver::car(v_e * 1.05)
+                };
+                b.add(AgentKind::Vehicle, len1, 1.9, mid, l, dx1, v_e, false);
+                let len2 = uniform(&mut rng, 4.3, 5.0);
+                let gap2 = 2.0 + v_e * rng.random_range(0.9..1.2);
+                let dx2 = dx1 + len1 / 2.0 + gap2 + len2 / 2.0;
+                let mut d = Driver::car(v_e);
+                d.may_change_lanes = false;
+                let script = Script::StopAndGo {
+                    at: uniform(&mut rng, 1.0, 3.0),
+                    decel: uniform(&mut rng, 2.5, 3.5),
+                    low: uniform(&mut rng, 0.0, 2.5),
+                    hold: uniform(&mut rng, 1.0, 2.5),
+                    accel: uniform(&mut rng, 1.0, 1.5),
+                    cruise: uniform(&mut rng, 1.5, 3.5),
+                };
+                b.add_scripted(
+                    AgentKind::Vehicle,
+                    len2,
+                    1.9,
+                    d,
+                    l,
+                    dx2,
+                    v_e,
+                    false,
+                    Some(script),
+                );
+                let iv = (b.at(l, 0.0), b.at(l, dx2 + len2 / 2.0 + 40.0 + 2.0 * v_e));
+                b.blocked[l].push(iv);
+            }
+            Role::SlowTruckBeside => {
+                let len = uniform(&mut rng, 12.0, 16.5);
+                let v = round3(
+                    (limit * rng.random_range(0.45..0.65))
+                        .min(v_e - 2.0)
+                        .max(3.0),
+                );
+                let dx = front + uniform(&mut rng, 8.0, 35.0) + len / 2.0;
+                b.add(AgentKind::Truck, len, 2.5, truck_driver(v), l, dx, v, false);
+                let iv = (
+                    b.at(l, dx - len / 2.0 - 15.0 - 1.5 * v),
+                    b.at(l, dx + len / 2.0 + 12.0 + 1.5 * v),
+                );
+                b.blocked[l].push(iv);
+            }
+            Role::BlindSpotCar => {
+                // Its front between 3 m behind the ego's rear and just
+                // behind the ego's centre; it drives like the experts, so
+                // it stays there.
+                let len = uniform(&mut rng, 4.3, 4.9);
+                let front_dx = uniform(&mut rng, -rear - 3.0, pac.rear_axle_to_center - 0.5);
+                let dx = front_dx - len / 2.0;
+                let d = Driver {
+                    may_change_lanes: false,
+                    ..expert_driver(limit)
+                };
+                b.add(AgentKind::Vehicle, len, 1.9, d, l, dx, v_e, false);
+                let iv = (
+                    b.at(l, dx - len / 2.0 - 10.0 - 1.5 * v_e),
+                    b.at(l, dx + len / 2.0 + 20.0),
+                );
+                b.blocked[l].push(iv);
+            }
+            Role::Tailgater => {
+                let len = uniform(&mut rng, 4.3, 4.9);
+                let gap = 1.0 + v_e * rng.random_range(0.25..0.45);
+                let d = Driver {
+                    headway: uniform(&mut rng, 0.3, 0.5),
+                    min_gap: 1.0,
+                    max_accel: 2.0,
+                    comfortable_decel: 3.0,
+                    may_change_lanes: false,
+                    ..Driver::car(limit * 1.1)
+                };
+                let dx = -rear - gap - len / 2.0;
+                b.add(AgentKind::Vehicle, len, 1.9, d, l, dx, v_e, false);
+                let iv = (b.at(l, dx - len / 2.0 - 10.0 - 1.5 * v_e), b.at(l, 0.0));
+                b.blocked[l].push(iv);
+            }
+            Role::Ending => {}
+            Role::MergeTarget => {
+                // A car in the ending lane just ahead of the ego that merges
+                // in front of it; room for it in this lane.
+                let len = uniform(&mut rng, 4.3, 4.9);
+                let dx = front + uniform(&mut rng, 5.0, 25.0) + len / 2.0;
+                let v = round3(v_e * rng.random_range(0.95..1.05));
+                let d = Driver::car(v);
+                b.add(AgentKind::Vehicle, len, 1.9, d, 0, dx, v, false);
+                let iv = (
+                    b.at(0, dx - len / 2.0 - 15.0),
+                    b.at(0, dx + len / 2.0 + 30.0),
+                );
+                b.blocked[0].push(iv);
+                let iv = (b.at(l, front), b.at(l, front + 60.0 + 1.5 * v));
+                b.blocked[l].push(iv);
+            }
         }
     }
     // Ordinary traffic.
@@ -1023,6 +1457,7 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
                             v: 0.0,
                             initial_cooldown: cooldown,
                             ghost: false,
+                            script: None,
                         },
                         fixed_speed: false,
                     });
@@ -1091,7 +1526,7 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
         }
         if let Some(k) = log.samples[i]
             .iter()
-            .position(|s| s.accel < -EXPERT_MAX_BRAKE)
+            .position(|s| s.accel < -recipe.template.expert_max_brake())
         {
             return Err(format!("expert in lane {} brakes at step {k}", v.lane));
         }
@@ -1173,17 +1608,6 @@ fn first_overlap(
     None
 }
 
-fn idm_of(d: &Driver) -> IdmParams {
-    IdmParams {
-        target_speed: Some(d.desired_speed),
-        min_gap: d.min_gap,
-        headway: d.headway,
-        max_accel: d.max_accel,
-        comfortable_decel: d.comfortable_decel,
-        exponent: 4.0,
-    }
-}
-
 fn states_json(states: &[AgentState]) -> Value {
     serde_json::to_value(states).expect("states serialize")
 }
@@ -1207,6 +1631,31 @@ fn assemble(
             .collect();
         lane.centerline = Polyline::new(pts).map_err(|e| format!("rounded centerline: {e}"))?;
     }
+    if let Some(end) = b.road.lane_end(0) {
+        // The rightmost lane follows the reference line; it ends at `end`
+        // and merges into its left neighbour.
+        let lane = &mut map.lanes[0];
+        let mut pts: Vec<point_sim::Vec2> = Vec::new();
+        let mut acc = 0.0;
+        for w in lane.centerline.points().windows(2) {
+            if pts.is_empty() {
+                pts.push(w[0]);
+            }
+            let seg = (w[1] - w[0]).norm();
+            if acc + seg >= end {
+                let p = b.reference.frenet_to_world(end, 0.0);
+                let p = point_sim::Vec2::new(round3(p.x), round3(p.y));
+                if pts.last().is_none_or(|q| (p - *q).norm() > 0.01) {
+                    pts.push(p);
+                }
+                break;
+            }
+            acc += seg;
+            pts.push(w[1]);
+        }
+        lane.centerline = Polyline::new(pts).map_err(|e| format!("ending lane: {e}"))?;
+        lane.merges_into = Some(point_sim::LaneId(1));
+    }
     let agents: Vec<AgentSpec> = log
         .vehicles
         .iter()
@@ -1218,7 +1667,7 @@ fn assemble(
             length: v.length,
             width: v.width,
             policy: AgentPolicy::LogThenIdm,
-            idm: Some(idm_of(&v.driver)),
+            idm: Some(v.driver.idm()),
             recording: Recording {
                 start_step: 0,
                 states,
@@ -1259,6 +1708,9 @@ fn assemble(
     metadata.insert("generator".into(), json!(GENERATOR_NAME));
     metadata.insert("generator_version".into(), json!(GENERATOR_VERSION));
     metadata.insert("lane_width".into(), json!(lay.width));
+    if let Some(ahead) = lay.lane_end {
+        metadata.insert("lane_end_ahead_m".into(), json!(ahead));
+    }
     let radius = lay.curvature.min_radius();
     metadata.insert(
         "min_radius_m".into(),
@@ -1286,6 +1738,8 @@ fn assemble(
         route: vec![],
         duration: lay.duration,
         pois,
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata,
     };
     Ok(scenario)
@@ -1320,7 +1774,7 @@ fn check_situations(
                     || (l > 0 && at(l - 1).is_some_and(|f| f.dense_left && soon(f.gap_left)))
             }
             Role::Open => {
-                if l > 0 && matches!(lay.roles[l - 1], Role::SlowLeader | Role::TruckLeader) {
+                if l > 0 && lay.roles[l - 1].is_overtake() {
                     at(l - 1).is_some_and(|f| f.room_left)
                 } else {
                     at(l).is_some_and(|f| f.room_here)
@@ -1329,6 +1783,25 @@ fn check_situations(
             Role::TruckBeside => {
                 at(l + 1).is_some_and(|f| f.truck_right)
                     || (l > 0 && at(l - 1).is_some_and(|f| f.truck_left))
+            }
+            Role::BusLeader => at(l).is_some_and(|f| f.bus_leader),
+            Role::Stopped => at(l).is_some_and(|f| f.stopped_vehicle),
+            Role::CutInTarget => at(l).is_some_and(|f| f.cut_in),
+            Role::CutInSource | Role::Ending => true,
+            Role::HardBraking => at(l).is_some_and(|f| f.hard_braking_leader),
+            Role::StopAndGo => at(l).is_some_and(|f| f.stop_and_go),
+            Role::Tailgater => at(l).is_some_and(|f| f.tailgater),
+            Role::MergeTarget => {
+                at(l).is_some_and(|f| f.merging_vehicle)
+                    && (lay.roles[0] != Role::Ending || at(0).is_none_or(|f| f.lane_drop))
+            }
+            Role::SlowTruckBeside => {
+                at(l + 1).is_some_and(|f| f.slow_truck_right)
+                    || (l > 0 && at(l - 1).is_some_and(|f| f.slow_truck_left))
+            }
+            Role::BlindSpotCar => {
+                at(l + 1).is_some_and(|f| f.blind_right)
+                    || (l > 0 && at(l - 1).is_some_and(|f| f.blind_left))
             }
         };
         if !ok {

@@ -18,6 +18,22 @@
 //! | `dense_left` / `dense_right` | the neighbour lane has at least [`DENSE_MIN_VEHICLES`] vehicles within ±[`DENSE_COUNT_WINDOW`], and no acceptable gap opens beside the expert before [`DENSE_MIN_WAIT`] (the ego has to wait) |
 //! | `poi:NAME` | a point of interest called NAME lies [`POI_MIN_AHEAD`]–[`POI_MAX_AHEAD`] ahead of the ego's centre |
 //!
+//!
+//! The v3 families' facts:
+//!
+//! | fact | holds when |
+//! |---|---|
+//! | `bus_leader` | one of the two nearest vehicles ahead in the ego lane at step 0 is a bus within [`TRUCK_LEADER_RANGE`] that stays in the lane for [`PERSIST_STEPS`] |
+//! | `stopped_vehicle` | one of the two nearest vehicles ahead in the ego lane at step 0 is within [`STOPPED_RANGE`], at most [`STOPPED_SPEED`] fast at step 0 and at [`PERSIST_STEPS`] |
+//! | `cut_in` | a vehicle outside the ego lane at step 0 enters it within [`CUT_IN_WINDOW`], its rear at most [`CUT_IN_GAP`] ahead of the expert's front when it does |
+//! | `hard_braking_leader` | the nearest vehicle ahead in the ego lane at step 0, within [`HARD_BRAKE_RANGE`], loses at least [`HARD_BRAKE_DECEL`] m/s of speed within one second that starts before [`HARD_BRAKE_WINDOW`] |
+//! | `lane_drop` | the ego lane ends (it has no successor and merges into a neighbour) [`LANE_DROP_MIN`]–[`LANE_DROP_MAX`] ahead of the ego's centre |
+//! | `merging_vehicle` | a neighbour lane ends by merging into the ego lane, and a vehicle in it at step 0 is in the ego lane within [`MERGE_WINDOW`], ahead of the expert's front by at most [`MERGE_GAP`] |
+//! | `stop_and_go` | the nearest vehicle ahead in the ego lane at step 0, within [`STOP_GO_RANGE`], slows to at most [`STOP_GO_LOW`] and speeds up again by [`STOP_GO_RECOVER`] at least twice |
+//! | `blind_left` / `blind_right` | a vehicle in the neighbour lane has its front between [`BLIND_REACH`] behind the ego's rear bumper and the ego's centre, at step 0 and (relative to the expert) at [`BLIND_PERSIST_STEPS`] |
+//! | `tailgater` | the nearest vehicle behind in the ego lane at step 0 is at most [`TAILGATE_HEADWAY`] × the ego's speed behind its rear bumper (and at most [`FAST_FOLLOWER_RANGE`]), at least as fast as the ego less 1 m/s |
+//! | `slow_truck_left` / `slow_truck_right` | a truck in the neighbour lane at step 0 between [`SLOW_TRUCK_BEHIND`] behind the ego's centre and [`SLOW_TRUCK_AHEAD`] ahead of its front, at most [`SLOW_FRACTION`] of the limit and [`SLOW_MARGIN`] − 1 m/s slower than the ego |
+//!
 //! Two more facts look at the whole recording ([`LaneTraffic`]) rather than
 //! at step 0:
 //!
@@ -92,6 +108,48 @@ pub const GAP_HOLD: f64 = 0.5;
 /// lane change 12 s; it takes about 5 s, and 1 s is margin.
 pub const GAP_WAIT: f64 = 6.0;
 
+/// Farthest gap of a stopped vehicle ahead (m).
+pub const STOPPED_RANGE: f64 = 250.0;
+/// A stopped vehicle is at most this fast (m/s).
+pub const STOPPED_SPEED: f64 = 0.1;
+/// A cut-in enters the ego lane within this time (s).
+pub const CUT_IN_WINDOW: f64 = 8.0;
+/// A cut-in's rear is at most this far ahead of the expert's front when it
+/// enters the ego lane (m).
+pub const CUT_IN_GAP: f64 = 15.0;
+/// Farthest gap of a hard-braking leader (m).
+pub const HARD_BRAKE_RANGE: f64 = 80.0;
+/// Speed a hard-braking leader loses within one second (m/s).
+pub const HARD_BRAKE_DECEL: f64 = 4.0;
+/// The hard braking starts before this time (s).
+pub const HARD_BRAKE_WINDOW: f64 = 6.0;
+/// Nearest end of an ending ego lane ahead of the ego's centre (m).
+pub const LANE_DROP_MIN: f64 = 60.0;
+/// Farthest end of an ending ego lane ahead of the ego's centre (m).
+pub const LANE_DROP_MAX: f64 = 600.0;
+/// A merging vehicle is in the ego lane within this time (s).
+pub const MERGE_WINDOW: f64 = 15.0;
+/// ... at most this far ahead of the expert's front (m).
+pub const MERGE_GAP: f64 = 60.0;
+/// Farthest gap of a stop-and-go leader (m).
+pub const STOP_GO_RANGE: f64 = 100.0;
+/// A stop-and-go leader slows to at most this (m/s) ...
+pub const STOP_GO_LOW: f64 = 4.0;
+/// ... and speeds up again by at least this (m/s), twice.
+pub const STOP_GO_RECOVER: f64 = 3.0;
+/// How far behind the ego's rear bumper a blind-spot vehicle's front may
+/// be (m).
+pub const BLIND_REACH: f64 = 6.0;
+/// A blind-spot vehicle is still there after this many steps (2 s).
+pub const BLIND_PERSIST_STEPS: u32 = 20;
+/// A tailgater's gap is at most this many seconds at the ego's speed (s).
+pub const TAILGATE_HEADWAY: f64 = 0.6;
+/// A slow truck in the target lane may be this far behind the ego's centre
+/// (its front, m) ...
+pub const SLOW_TRUCK_BEHIND: f64 = 5.0;
+/// ... or this far ahead of the ego's front (its rear, m).
+pub const SLOW_TRUCK_AHEAD: f64 = 50.0;
+
 /// A lateral direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Direction {
@@ -130,6 +188,30 @@ pub struct StartFacts {
     pub dense_left: bool,
     /// The right neighbour lane is dense.
     pub dense_right: bool,
+    /// A bus ahead in the lane.
+    pub bus_leader: bool,
+    /// A stopped vehicle ahead in the lane.
+    pub stopped_vehicle: bool,
+    /// A vehicle cuts in ahead early in the run.
+    pub cut_in: bool,
+    /// The leader brakes hard early in the run.
+    pub hard_braking_leader: bool,
+    /// The lane ends ahead.
+    pub lane_drop: bool,
+    /// A vehicle merges in from an ending neighbour lane.
+    pub merging_vehicle: bool,
+    /// A stop-and-go wave ahead.
+    pub stop_and_go: bool,
+    /// A vehicle in the blind spot on the left.
+    pub blind_left: bool,
+    /// A vehicle in the blind spot on the right.
+    pub blind_right: bool,
+    /// A vehicle follows very closely.
+    pub tailgater: bool,
+    /// A slow truck just ahead in the left lane.
+    pub slow_truck_left: bool,
+    /// A slow truck just ahead in the right lane.
+    pub slow_truck_right: bool,
     /// Names of the points of interest ahead, sorted.
     pub pois: Vec<String>,
     /// The points of interest ahead and their distance from the ego's
@@ -187,17 +269,25 @@ impl StartFacts {
             Need::InLeftmostLane => self.lane + 1 == self.lane_count,
             Need::InMiddleLane => self.lane > 0 && self.lane + 1 < self.lane_count,
             Need::RightLaneIsRightmost => self.lane == 1,
-            // The v3 scene families; detected once the generator builds them.
-            Need::BusLeader
-            | Need::StoppedVehicle
-            | Need::CutIn
-            | Need::HardBrakingLeader
-            | Need::LaneDrop
-            | Need::MergingVehicle
-            | Need::StopAndGo
-            | Need::BlindSpot
-            | Need::Tailgater
-            | Need::SlowTruckTargetLane => false,
+            Need::BusLeader => self.bus_leader,
+            Need::StoppedVehicle => self.stopped_vehicle,
+            Need::CutIn => self.cut_in,
+            Need::HardBrakingLeader => self.hard_braking_leader,
+            Need::LaneDrop => self.lane_drop,
+            Need::MergingVehicle => self.merging_vehicle,
+            Need::StopAndGo => self.stop_and_go,
+            Need::Tailgater => self.tailgater,
+            // On the side of the first change; either side without one.
+            Need::BlindSpot => match side {
+                Some(Direction::Left) => self.blind_left,
+                Some(Direction::Right) => self.blind_right,
+                None => self.blind_left || self.blind_right,
+            },
+            Need::SlowTruckTargetLane => match side {
+                Some(Direction::Left) => self.slow_truck_left,
+                Some(Direction::Right) => self.slow_truck_right,
+                None => self.slow_truck_left || self.slow_truck_right,
+            },
         }
     }
 
@@ -232,6 +322,18 @@ impl StartFacts {
             (self.room_right, "room_right"),
             (soon(self.gap_left), "gap_left"),
             (soon(self.gap_right), "gap_right"),
+            (self.bus_leader, "bus_leader"),
+            (self.stopped_vehicle, "stopped_vehicle"),
+            (self.cut_in, "cut_in"),
+            (self.hard_braking_leader, "hard_braking_leader"),
+            (self.lane_drop, "lane_drop"),
+            (self.merging_vehicle, "merging_vehicle"),
+            (self.stop_and_go, "stop_and_go"),
+            (self.blind_left, "blind_left"),
+            (self.blind_right, "blind_right"),
+            (self.tailgater, "tailgater"),
+            (self.slow_truck_left, "slow_truck_left"),
+            (self.slow_truck_right, "slow_truck_right"),
         ]
         .into_iter()
         .filter(|(b, _)| *b)
@@ -337,6 +439,99 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
                 && a.s - a.length / 2.0 < s_e + TRUCK_ADJACENT_WINDOW
         })
     };
+    let bus_leader = ahead
+        .iter()
+        .take(2)
+        .any(|a| a.kind == AgentKind::Bus && gap_ahead(a) <= TRUCK_LEADER_RANGE && stays(a.index));
+    let stopped_vehicle = ahead.iter().take(2).any(|a| {
+        gap_ahead(a) <= STOPPED_RANGE
+            && a.v <= STOPPED_SPEED
+            && persist
+                .iter()
+                .any(|p| p.index == a.index && p.lane == Some(lane) && p.v <= STOPPED_SPEED)
+    });
+    let vehicle_ahead = ahead.first().copied().copied();
+    let hard_braking_leader = vehicle_ahead
+        .is_some_and(|a| gap_ahead(&a) <= HARD_BRAKE_RANGE && hard_braking(&inst, a.index));
+    let stop_and_go = vehicle_ahead
+        .is_some_and(|a| gap_ahead(&a) <= STOP_GO_RANGE && stop_go_waves(&inst, a.index) >= 2);
+    let tailgater = behind.is_some_and(|a| {
+        let gap = rear - (a.s + a.length / 2.0);
+        v_e > 0.0 && gap <= (TAILGATE_HEADWAY * v_e).min(FAST_FOLLOWER_RANGE) && a.v >= v_e - 1.0
+    });
+    // Where the expert's centre is along the ego lane at a step.
+    let expert_s = |k: u32| -> Option<f64> {
+        let e = inst.expert.as_ref()?.get(k as usize)?;
+        Some(
+            ego_lane
+                .to_frenet(&e.pose.advanced(params.rear_axle_to_center))
+                .s,
+        )
+    };
+    let entering = |from: &dyn Fn(&Seen) -> bool, window: f64, max_gap: f64| -> bool {
+        let starters: Vec<usize> = now.iter().filter(|a| from(a)).map(|a| a.index).collect();
+        if starters.is_empty() {
+            return false;
+        }
+        let mut entered: Vec<usize> = Vec::new();
+        let last = ((window / DT).round() as u32).min(inst.steps());
+        for k in 1..=last {
+            let Some(se) = expert_s(k) else { break };
+            for a in seen_at(&inst, &map, ego_lane, k) {
+                if a.lane == Some(lane)
+                    && starters.contains(&a.index)
+                    && !entered.contains(&a.index)
+                {
+                    entered.push(a.index);
+                    let gap = a.s - a.length / 2.0 - (se + params.length / 2.0);
+                    if (0.0..=max_gap).contains(&gap) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    };
+    let cut_in = entering(
+        &|a: &Seen| a.lane != Some(lane) && a.lane.is_some(),
+        CUT_IN_WINDOW,
+        CUT_IN_GAP,
+    );
+    let feeder = map
+        .lanes()
+        .iter()
+        .find(|l| l.merges_into == Some(id) && l.successors.is_empty())
+        .map(|l| map.lane_index(l.id));
+    let merging_vehicle =
+        feeder.is_some_and(|f| entering(&|a: &Seen| a.lane == Some(f), MERGE_WINDOW, MERGE_GAP));
+    let lane_drop = map
+        .lane_end(id)
+        .is_some_and(|(end, _)| (LANE_DROP_MIN..=LANE_DROP_MAX).contains(&(end - s_e)));
+    let later = seen_at(&inst, &map, ego_lane, BLIND_PERSIST_STEPS.min(inst.steps()));
+    let se_later = expert_s(BLIND_PERSIST_STEPS.min(inst.steps())).unwrap_or(s_e);
+    let in_blind = |a: &Seen, centre: f64| {
+        let f = a.s + a.length / 2.0;
+        f >= centre - params.length / 2.0 - BLIND_REACH && f <= centre
+    };
+    let blind = |l: usize| {
+        now.iter().any(|a| {
+            a.lane == Some(l)
+                && in_blind(a, s_e)
+                && later
+                    .iter()
+                    .any(|b| b.index == a.index && b.lane == Some(l) && in_blind(b, se_later))
+        })
+    };
+    let slow_truck = |l: usize| {
+        now.iter().any(|a| {
+            a.lane == Some(l)
+                && a.kind == AgentKind::Truck
+                && a.s + a.length / 2.0 >= s_e - SLOW_TRUCK_BEHIND
+                && a.s - a.length / 2.0 <= front + SLOW_TRUCK_AHEAD
+                && a.v <= SLOW_FRACTION * ego_lane.speed_limit
+                && a.v <= v_e - (SLOW_MARGIN - 1.0)
+        })
+    };
     let traffic = LaneTraffic::extract(scenario, lane)?;
     let dense = |l: usize| {
         let counted = now
@@ -374,6 +569,18 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
         truck_left: left && truck_beside(lane + 1),
         truck_right: right && truck_beside(lane - 1),
         fast_follower,
+        bus_leader,
+        stopped_vehicle,
+        cut_in,
+        hard_braking_leader,
+        lane_drop,
+        merging_vehicle,
+        stop_and_go,
+        blind_left: left && blind(lane + 1),
+        blind_right: right && blind(lane - 1),
+        tailgater,
+        slow_truck_left: left && slow_truck(lane + 1),
+        slow_truck_right: right && slow_truck(lane - 1),
         dense_left: left && dense(lane + 1),
         dense_right: right && dense(lane - 1),
         pois,
@@ -393,6 +600,42 @@ pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetE
         },
         traffic,
     })
+}
+
+/// Whether agent `index` loses [`HARD_BRAKE_DECEL`] m/s of speed within one
+/// second starting before [`HARD_BRAKE_WINDOW`].
+fn hard_braking(scenario: &Scenario, index: usize) -> bool {
+    let Some(a) = scenario.agents.get(index) else {
+        return false;
+    };
+    let second = (1.0 / DT).round() as u32;
+    let last = (HARD_BRAKE_WINDOW / DT).round() as u32;
+    (0..last).any(|k| match (a.recording.at(k), a.recording.at(k + second)) {
+        (Some(x), Some(y)) => x.v - y.v >= HARD_BRAKE_DECEL,
+        _ => false,
+    })
+}
+
+/// How many times agent `index` slows to [`STOP_GO_LOW`] and then speeds up
+/// by [`STOP_GO_RECOVER`] from its lowest speed since.
+fn stop_go_waves(scenario: &Scenario, index: usize) -> usize {
+    let Some(a) = scenario.agents.get(index) else {
+        return 0;
+    };
+    let mut waves = 0;
+    let mut low: Option<f64> = None;
+    for st in &a.recording.states {
+        match low {
+            None if st.v <= STOP_GO_LOW => low = Some(st.v),
+            Some(m) if st.v < m => low = Some(st.v),
+            Some(m) if st.v >= m + STOP_GO_RECOVER => {
+                waves += 1;
+                low = None;
+            }
+            _ => {}
+        }
+    }
+    waves
 }
 
 /// Room to accelerate in `lane` from `t0` for an ego starting at `v0`

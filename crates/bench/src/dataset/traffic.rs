@@ -23,27 +23,165 @@
 //! 3. everyone integrates (speeds never go negative); a lane change moves `d`
 //!    along a quintic smooth step over the driver's lane-change time.
 //!
+//! **Scripts.** A vehicle may carry a [`Script`]: a speed profile (stand
+//! still, brake hard, stop-and-go) that caps its IDM acceleration from a
+//! given time, or a forced cut-in into a neighbour lane (no MOBIL check)
+//! followed by braking. Scripts make the dangerous situations of the v3
+//! families; the vehicles still never drive into what is ahead of them,
+//! since the script only ever lowers IDM's acceleration.
+//!
+//! **Ending lanes.** A lane may end at a reference arc length
+//! ([`Road::lane_ends`]): its end is a standstill obstacle for the vehicles
+//! in it, nobody changes into it within [`ENDING_LANE_AVOID`] of the end,
+//! and within [`MERGE_ZONE`] of the end everyone in it (ghosts included)
+//! merges into the neighbour lane as soon as MOBIL's safety criterion
+//! holds, every step, without the incentive test.
+//!
 //! *Ghosts* are vehicles the model drives like any other, that never change
 //! lanes and that the generator does not store as agents: the IDM egos
 //! whose trajectories become the scenario's experts. Traffic reacts to them
 //! as it would to the logged ego of a real log.
+//!
+//! Car following is the simulator's IDM, [`point_sim::idm::IdmParams::accel`]
+//! (one law for the log and the closed loop, exponent 4, braking bounded by
+//! [`IdmParams::MAX_BRAKE`]); a vehicle may carry a [`Script`] (a planned
+//! braking or stop-and-go profile) that caps it.
 //!
 //! Everything is `f64` arithmetic and `sqrt` (no transcendental functions),
 //! so a run is bit-reproducible on any IEEE-754 machine.
 
 use super::road::CurvatureProfile;
 use point_sim::AgentKind;
+use point_sim::idm::IdmParams;
 
 /// Simulation step (s), the scenario format's 0.1 s.
 pub const DT: f64 = point_sim::DT;
-/// Physical braking limit of the model (m/s², positive).
-pub const MAX_BRAKE: f64 = 9.0;
 /// How often a driver reconsiders its lane (steps).
 pub const DECISION_PERIOD: u32 = 10;
 /// Time a driver keeps its lane after finishing a change (s).
 pub const LANE_CHANGE_COOLDOWN: f64 = 8.0;
 /// Slowest speed at which drivers start a lane change (m/s).
 pub const MIN_CHANGE_SPEED: f64 = 3.0;
+/// Vehicles in a lane that ends merge once they are this close to the end
+/// (physical m along the reference).
+pub const MERGE_ZONE: f64 = 250.0;
+/// Nobody changes into a lane that ends within this distance ahead (m).
+pub const ENDING_LANE_AVOID: f64 = 120.0;
+
+/// A planned manoeuvre that overrides a driver's own choices. Times are
+/// from the start of the run (s); speed profiles start from the vehicle's
+/// initial speed and only ever cap the IDM acceleration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Script {
+    /// Stands still for the whole run (a stopped or broken-down vehicle).
+    Stopped,
+    /// From `at`, brakes at `decel` (m/s², positive) down to `to` (m/s),
+    /// holds that speed for `hold` s, then drives on under IDM.
+    Brake {
+        /// Start of the braking (s).
+        at: f64,
+        /// Deceleration (m/s², positive).
+        decel: f64,
+        /// Speed braked to (m/s).
+        to: f64,
+        /// Time held at `to` (s).
+        hold: f64,
+    },
+    /// From `at`, a stop-and-go cycle repeated to the end: brake at
+    /// `decel` to `low`, hold `hold` s, accelerate at `accel` back to the
+    /// initial speed, cruise `cruise` s.
+    StopAndGo {
+        /// Start of the first braking (s).
+        at: f64,
+        /// Deceleration (m/s², positive).
+        decel: f64,
+        /// Lowest speed of a wave (m/s).
+        low: f64,
+        /// Time held at `low` (s).
+        hold: f64,
+        /// Acceleration back (m/s²).
+        accel: f64,
+        /// Time cruised at the initial speed between waves (s).
+        cruise: f64,
+    },
+    /// At `at`, starts a lane change into lane `lane` whatever MOBIL says;
+    /// when the change is done, brakes at `decel` to `to` and holds it.
+    CutIn {
+        /// Start of the change (s).
+        at: f64,
+        /// The lane cut into.
+        lane: usize,
+        /// Deceleration after the change (m/s², positive; 0: none).
+        decel: f64,
+        /// Speed braked to (m/s).
+        to: f64,
+    },
+}
+
+impl Script {
+    /// The scripted speed at time `t` for a vehicle that started at `v0`
+    /// and changes lanes in `change_time` s; `None` when the script does
+    /// not constrain the speed then.
+    pub fn speed_at(&self, t: f64, v0: f64, change_time: f64) -> Option<f64> {
+        let ramp = |t0: f64, decel: f64, to: f64, hold: f64| -> Option<f64> {
+            if t < t0 {
+                return None;
+            }
+            let down = (v0 - to).max(0.0) / decel.max(1e-9);
+            if t < t0 + down {
+                Some(v0 - decel * (t - t0))
+            } else if t < t0 + down + hold {
+                Some(to)
+            } else {
+                None
+            }
+        };
+        match *self {
+            Script::Stopped => Some(0.0),
+            Script::Brake {
+                at,
+                decel,
+                to,
+                hold,
+            } => ramp(at, decel, to, hold),
+            Script::CutIn { at, decel, to, .. } => {
+                if decel > 0.0 {
+                    ramp(at + change_time, decel, to, f64::INFINITY)
+                } else {
+                    None
+                }
+            }
+            Script::StopAndGo {
+                at,
+                decel,
+                low,
+                hold,
+                accel,
+                cruise,
+            } => {
+                if t < at {
+                    return None;
+                }
+                let dv = (v0 - low).max(0.0);
+                let (t_down, t_up) = (dv / decel.max(1e-9), dv / accel.max(1e-9));
+                let period = t_down + hold + t_up + cruise;
+                let mut x = t - at;
+                while x >= period {
+                    x -= period;
+                }
+                Some(if x < t_down {
+                    v0 - decel * x
+                } else if x < t_down + hold {
+                    low
+                } else if x < t_down + hold + t_up {
+                    low + accel * (x - t_down - hold)
+                } else {
+                    v0
+                })
+            }
+        }
+    }
+}
 
 /// A driver: IDM car-following and MOBIL lane-change parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,27 +229,24 @@ impl Driver {
         }
     }
 
+    /// The driver's car-following law as the simulator's IDM parameters
+    /// (exponent 4, the desired speed as target), as stored for the agent.
+    pub fn idm(&self) -> IdmParams {
+        IdmParams {
+            target_speed: Some(self.desired_speed),
+            min_gap: self.min_gap,
+            headway: self.headway,
+            max_accel: self.max_accel,
+            comfortable_decel: self.comfortable_decel,
+            exponent: 4.0,
+        }
+    }
+
     /// IDM acceleration at speed `v` behind a leader at bumper gap `gap`
-    /// moving at `v_lead` (`None` on a free road), clamped to
-    /// `[-MAX_BRAKE, max_accel]`. The acceleration exponent is 4.
+    /// moving at `v_lead` (`None` on a free road): [`IdmParams::accel`] of
+    /// [`Driver::idm`], clamped to `[-IdmParams::MAX_BRAKE, max_accel]`.
     pub fn idm_accel(&self, v: f64, leader: Option<(f64, f64)>) -> f64 {
-        let v0 = self.desired_speed.max(0.1);
-        let r = v.max(0.0) / v0;
-        let r2 = r * r;
-        let free = 1.0 - r2 * r2;
-        let interaction = match leader {
-            None => 0.0,
-            Some((gap, v_lead)) => {
-                let dv = v - v_lead;
-                let s_star = self.min_gap
-                    + (v * self.headway
-                        + v * dv / (2.0 * (self.max_accel * self.comfortable_decel).sqrt()))
-                    .max(0.0);
-                let q = s_star / gap.max(0.01);
-                q * q
-            }
-        };
-        (self.max_accel * (free - interaction)).clamp(-MAX_BRAKE, self.max_accel)
+        self.idm().accel(v, self.desired_speed, leader)
     }
 }
 
@@ -138,6 +273,8 @@ pub struct Vehicle {
     pub initial_cooldown: f64,
     /// An IDM ego that traffic sees but that is not stored as an agent.
     pub ghost: bool,
+    /// A planned manoeuvre, if any.
+    pub script: Option<Script>,
 }
 
 /// A vehicle's state at one step, in road coordinates.
@@ -167,12 +304,21 @@ pub struct Road {
     pub lane_width: f64,
     /// Curvature of the reference line.
     pub curvature: CurvatureProfile,
+    /// Per lane, the reference arc length where it ends (`None`: it goes
+    /// on to the end of the road). A lane shorter than `lane_ends.len()`
+    /// entries goes on.
+    pub lane_ends: Vec<Option<f64>>,
 }
 
 impl Road {
     /// Lateral offset of lane `lane`'s centre (m).
     pub fn lane_offset(&self, lane: usize) -> f64 {
         lane as f64 * self.lane_width
+    }
+
+    /// Where `lane` ends (reference arc length), if it does.
+    pub fn lane_end(&self, lane: usize) -> Option<f64> {
+        self.lane_ends.get(lane).copied().flatten()
     }
 
     /// Physical length of a stretch of reference arc length `ds` at
@@ -343,10 +489,41 @@ impl TrafficSim {
             })
     }
 
-    /// IDM acceleration of `i` behind `leader`.
+    /// IDM acceleration of `i` behind `leader`, in its current lane
+    /// (whose end, if it ends, is a standstill obstacle).
     fn accel_behind(&self, i: usize, leader: Option<usize>) -> f64 {
-        let lead = leader.map(|j| (self.gap(i, j), self.states[j].v));
+        self.accel_behind_in(i, self.states[i].lane, leader)
+    }
+
+    /// IDM acceleration of `i` behind `leader` were it in `lane`.
+    fn accel_behind_in(&self, i: usize, lane: usize, leader: Option<usize>) -> f64 {
+        let mut lead = leader.map(|j| (self.gap(i, j), self.states[j].v));
+        if let Some(end) = self.road.lane_end(lane) {
+            let st = &self.states[i];
+            let gap = self.road.physical(st.s, st.d, end - st.s) - 0.5 * self.vehicles[i].length;
+            if lead.is_none_or(|(g, _)| gap < g) {
+                lead = Some((gap, 0.0));
+            }
+        }
         self.vehicles[i].driver.idm_accel(self.states[i].v, lead)
+    }
+
+    /// The scripted cap on `i`'s acceleration this step, if any.
+    fn script_cap(&self, i: usize) -> Option<f64> {
+        let v = &self.vehicles[i];
+        let script = v.script?;
+        let t_next = f64::from(self.step + 1) * DT;
+        let target = script.speed_at(t_next, v.v, v.driver.lane_change_time)?;
+        Some(((target - self.states[i].v) / DT).max(-IdmParams::MAX_BRAKE))
+    }
+
+    /// Physical distance from `i` to the end of `lane` (infinite for a lane
+    /// that goes on).
+    fn to_lane_end(&self, i: usize, lane: usize) -> f64 {
+        let st = &self.states[i];
+        self.road.lane_end(lane).map_or(f64::INFINITY, |end| {
+            self.road.physical(st.s, st.d, end - st.s)
+        })
     }
 
     /// The lanes `i` occupies.
@@ -359,7 +536,8 @@ impl TrafficSim {
     }
 
     /// MOBIL: the best neighbour lane for `i`, if a change is safe and
-    /// worth it.
+    /// worth it. Within [`MERGE_ZONE`] of the end of its lane the change is
+    /// mandatory: any safe neighbour lane that does not end will do.
     fn mobil(&self, i: usize) -> Option<usize> {
         let me = &self.states[i];
         let driver = &self.vehicles[i].driver;
@@ -379,7 +557,11 @@ impl TrafficSim {
         if lane + 1 < self.road.lane_count {
             targets.push(lane + 1);
         }
+        let forced = self.to_lane_end(i, lane) < MERGE_ZONE;
         for target in targets {
+            if self.to_lane_end(i, target) < ENDING_LANE_AVOID.max(self.to_lane_end(i, lane)) {
+                continue;
+            }
             let new_leader = self.leader_in(i, &[target], None);
             let new_follower = self.follower_in(i, target, None);
             // Safety: real gaps on both sides and a bearable deceleration.
@@ -389,7 +571,7 @@ impl TrafficSim {
             {
                 continue;
             }
-            let a_me_new = self.accel_behind(i, new_leader);
+            let a_me_new = self.accel_behind_in(i, target, new_leader);
             if a_me_new < -driver.safe_decel {
                 continue;
             }
@@ -421,7 +603,12 @@ impl TrafficSim {
                     -driver.keep_right_bias,
                 )
             };
-            let margin = incentive - driver.change_threshold - bias;
+            let margin = if forced {
+                // Mandatory: safety alone decides; prefer the better lane.
+                1.0 + a_me_new
+            } else {
+                incentive - driver.change_threshold - bias
+            };
             if margin > 0.0 && best.is_none_or(|(_, m)| margin > m) {
                 best = Some((target, margin));
             }
@@ -439,20 +626,44 @@ impl TrafficSim {
                 self.accel_behind(i, self.leader_in(i, &lanes, None))
             })
             .collect();
-        // 2. Lane-change decisions, in index order, each visible to the next.
+        // 2. Lane-change decisions, in index order, each visible to the next:
+        // scripted cut-ins when their time comes, mandatory merges every
+        // step, MOBIL in the decision slots.
+        let now = f64::from(self.step) * DT;
         for (i, acc) in accel.iter_mut().enumerate() {
             let v = &self.vehicles[i];
             let st = &self.states[i];
-            if v.ghost
+            if st.change.is_some() {
+                continue;
+            }
+            let scripted = match v.script {
+                Some(Script::CutIn { at, lane, .. })
+                    if lane != st.lane
+                        && lane.abs_diff(st.lane) == 1
+                        && lane < self.road.lane_count
+                        && now >= at
+                        && now < at + DT =>
+                {
+                    Some(lane)
+                }
+                _ => None,
+            };
+            let forced = self.to_lane_end(i, st.lane) < MERGE_ZONE && st.v > 0.0;
+            let choice = if scripted.is_some() {
+                scripted
+            } else if forced {
+                self.mobil(i)
+            } else if v.ghost
                 || !v.driver.may_change_lanes
-                || st.change.is_some()
                 || st.cooldown > 0.0
                 || st.v < MIN_CHANGE_SPEED
                 || !(self.step + v.id).is_multiple_of(DECISION_PERIOD)
             {
-                continue;
-            }
-            if let Some(target) = self.mobil(i) {
+                None
+            } else {
+                self.mobil(i)
+            };
+            if let Some(target) = choice {
                 let from = self.states[i].lane;
                 let d_to = self.road.lane_offset(target);
                 let st = &mut self.states[i];
@@ -467,6 +678,12 @@ impl TrafficSim {
                 let lanes = self.lanes_of(i);
                 let a = self.accel_behind(i, self.leader_in(i, &lanes, None));
                 *acc = acc.min(a);
+            }
+        }
+        // Scripts cap the acceleration.
+        for (i, acc) in accel.iter_mut().enumerate() {
+            if let Some(cap) = self.script_cap(i) {
+                *acc = acc.min(cap);
             }
         }
         // 3. Integration.
@@ -550,6 +767,7 @@ mod tests {
             lane_count: lanes,
             lane_width: 3.5,
             curvature: CurvatureProfile::straight(),
+            lane_ends: vec![],
         }
     }
 
@@ -565,6 +783,7 @@ mod tests {
             v,
             initial_cooldown: 0.0,
             ghost: false,
+            script: None,
         }
     }
 
@@ -580,7 +799,7 @@ mod tests {
         let a = d.idm_accel(10.0, Some((16.0, 10.0)));
         assert!((a - 1.4 * (1.0 - 0.0625 - 1.0)).abs() < 1e-12, "{a}");
         // Closing fast on a stopped car: full braking, bounded.
-        assert_eq!(d.idm_accel(25.0, Some((5.0, 0.0))), -MAX_BRAKE);
+        assert_eq!(d.idm_accel(25.0, Some((5.0, 0.0))), -IdmParams::MAX_BRAKE);
     }
 
     #[test]

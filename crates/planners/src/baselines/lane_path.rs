@@ -294,6 +294,8 @@ mod tests {
             right: None,
             successors: vec![],
             predecessors: vec![],
+            left_opposite: None,
+            merges_into: None,
         };
         let mut a = mk(0, 0.0, 0.0, 10.0);
         let mut b = mk(1, 50.0, 0.0, 20.0);

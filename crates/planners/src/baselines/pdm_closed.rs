@@ -845,6 +845,8 @@ mod tests {
             route: vec![],
             duration,
             pois: vec![],
+            traffic_lights: vec![],
+            stop_lines: vec![],
             metadata: BTreeMap::new(),
         };
         let map = Arc::new(scenario.build_map().unwrap());

@@ -39,6 +39,8 @@ pub fn scenario(map: MapSpec, ego: EgoState, agents: Vec<AgentSpec>, duration: f
         route: vec![],
         duration,
         pois: vec![],
+        traffic_lights: vec![],
+        stop_lines: vec![],
         metadata: BTreeMap::new(),
     }
 }

@@ -229,6 +229,8 @@ mod tests {
             right: None,
             successors: succ,
             predecessors: pred,
+            left_opposite: None,
+            merges_into: None,
         };
         let map = LaneGraph::new(MapSpec {
             lanes: vec![
