@@ -511,18 +511,27 @@ fn experts_follow_their_lane_within_the_limit() {
                 let hit = map
                     .lane_at(&c)
                     .unwrap_or_else(|| panic!("{} {lane} {k}", s.name));
-                assert_eq!(
-                    map.lane_index(hit.lane),
-                    lane,
-                    "{} lane {lane} step {k}",
-                    s.name
-                );
-                assert!(hit.frenet.d.abs() < 0.2, "{} lane {lane} step {k}", s.name);
+                // An expert in a lane that ends merges into its target.
+                let start_id = map.lanes().iter().find(|l| map.lane_index(l.id) == lane).map(|l| l.id);
+                let merges = start_id.and_then(|id| map.lane_end(id)).is_some();
+                let idx = map.lane_index(hit.lane);
+                if merges {
+                    assert!(idx == lane || idx == lane + 1, "{} lane {lane} step {k}", s.name);
+                } else {
+                    assert_eq!(idx, lane, "{} lane {lane} step {k}", s.name);
+                    assert!(hit.frenet.d.abs() < 0.2, "{} lane {lane} step {k}", s.name);
+                }
                 assert!(st.v <= map.lane(hit.lane).speed_limit + 0.05);
+                let template = s
+                    .metadata
+                    .get("template")
+                    .and_then(|v| v.as_str())
+                    .and_then(generator::Template::from_name)
+                    .unwrap_or_else(|| panic!("{}: no template", s.name));
                 if k > 0 {
                     let dv = (st.v - e[k - 1].v) / 0.1;
                     assert!(
-                        dv >= -generator::EXPERT_MAX_BRAKE - 0.05,
+                        dv >= -template.expert_max_brake() - 0.05,
                         "{} {lane} {k}",
                         s.name
                     );

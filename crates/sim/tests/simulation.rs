@@ -777,3 +777,69 @@ fn log_then_idm_abandons_a_cut_in_in_front_of_the_ego() {
         assert!(!c.bounding_box().intersects(&ego_box(&o.ego)));
     }
 }
+
+/// Two lanes along +x; lane 0 ends at x = 150 and merges into lane 1.
+fn lane_drop_map() -> MapSpec {
+    let mut map = straight_road(2, 3.5, 400.0, 15.0);
+    map.lanes[0].centerline = Polyline::straight(Vec2::new(0.0, 0.0), Vec2::new(150.0, 0.0)).unwrap();
+    map.lanes[0].merges_into = Some(LaneId(1));
+    map
+}
+
+fn idm_agent_at(x: f64, v: f64) -> AgentSpec {
+    let mut a = agent(1, AgentPolicy::Idm, 0, vec![st(x, 0.0, 0.0, v)]);
+    a.idm = Some(point_sim::idm::IdmParams {
+        target_speed: Some(10.0),
+        ..point_sim::idm::IdmParams::NUPLAN_AGENT
+    });
+    a
+}
+
+#[test]
+fn idm_agent_merges_before_its_lane_ends() {
+    // The ego stands far behind in lane 1: the merge is safe at once (the
+    // end is 90 m away, inside the merge zone), and the agent's lateral
+    // offset then relaxes onto lane 1 with the 2 s time constant.
+    let s = scenario(
+        lane_drop_map(),
+        EgoState::at(Pose::new(5.0, 3.5, 0.0), 0.0),
+        vec![idm_agent_at(60.0, 10.0)],
+        20.0,
+    );
+    let mut sim = sim(s, TrafficMode::AsRecorded);
+    run(&mut sim, 200, EgoCommand::default());
+    let h = sim.history();
+    // After one step it is still at y = 0 but on lane 1 (d = −3.5 · e^−0.05).
+    let a1 = find(h, 1, 1).unwrap();
+    assert!((a1.pose.y - (3.5 - 3.5 * (-0.05f64).exp())).abs() < 1e-9, "{}", a1.pose.y);
+    let last = find(h, 200, 1).unwrap();
+    assert!((last.pose.y - 3.5).abs() < 1e-3, "{}", last.pose.y);
+    assert!(last.pose.x > 200.0);
+}
+
+#[test]
+fn idm_agent_stops_at_the_end_of_its_lane_without_a_gap() {
+    // A 130 m standing object fills lane 1 beside the whole end of lane 0:
+    // no merge is ever safe, so the agent stops before the end (the end is
+    // a standstill obstacle: its front stays behind x = 150).
+    let mut wall = agent(2, AgentPolicy::LogReplay, 0, standing(95.0, 3.5, 400));
+    wall.kind = AgentKind::StaticObject;
+    wall.length = 130.0;
+    let s = scenario(
+        lane_drop_map(),
+        EgoState::at(Pose::new(5.0, 3.5, 0.0), 0.0),
+        vec![idm_agent_at(60.0, 10.0), wall],
+        40.0,
+    );
+    let mut sim = sim(s, TrafficMode::AsRecorded);
+    run(&mut sim, 400, EgoCommand::default());
+    let h = sim.history();
+    for k in 0..=400 {
+        let a = find(h, k, 1).unwrap();
+        assert!(a.pose.x + 2.25 <= 150.0 + 1e-6, "step {k}: {}", a.pose.x);
+        assert!(a.pose.y.abs() < 1e-9);
+    }
+    let last = find(h, 400, 1).unwrap();
+    assert!(last.v < 0.05, "{}", last.v);
+    assert!(last.pose.x > 140.0, "{}", last.pose.x);
+}

@@ -36,6 +36,51 @@
 //!   last 30 s ([`LONG_OVERTAKE_P`]), and some 45 s
 //!   ([`EXTRA_LONG_DURATION`]: two overtakes; overtake, then pull over).
 //!
+//! **The v3 families** (generator version 3; 12 of every 28 scenarios,
+//! [`Template::V3_FAMILIES`]) add what real traffic has and a naive
+//! follower gets wrong. Speeds are relative to the ego's start speed v_e
+//! and the limit; gaps are bumper to bumper, ahead of the ego's front or
+//! behind its rear; times are from the start. Scripted vehicles
+//! ([`super::traffic::Script`]) follow a speed profile that only ever caps
+//! their IDM acceleration.
+//! - `cut_in` (2 per 28, 20 s): a car in a neighbour lane (not a start
+//!   lane), 4.5–6.5 m/s faster than the ego, starts a forced lane change
+//!   into the start lane at 1.0–2.5 s, taking 2.5–3.2 s; half-way through
+//!   it its rear is 5–11 m ahead of the ego's front. Once in, it brakes at
+//!   3.5–5.0 m/s² to 0.45–0.65 v_e and holds that speed.
+//! - `hard_braking_leader` (2, 20 s): a leader at the ego's speed, 2 m +
+//!   0.9–1.3 s × v_e ahead, brakes at 4–6 m/s² from 1.5–4.0 s down to
+//!   0–0.35 v_e, holds 1.5–3.5 s, then drives on.
+//! - `lane_drop` (2, 30 s): the rightmost lane ends 9–14 s at the limit
+//!   ahead (150–400 m) and merges into lane 1 (`merges_into`); its traffic,
+//!   the lane-0 expert included, merges when MOBIL's safety criterion holds
+//!   within 250 m of the end. Lane 0 is a `lane_drop` start lane, lane 1 a
+//!   `merging_vehicle` one: a car in lane 0, 5–25 m ahead of the ego's
+//!   front at 0.95–1.05 v_e, merges in front of it.
+//! - `stop_and_go` (1, 30 s): a wave leader repeats from 1–3 s: brake at
+//!   2.5–3.5 m/s² to 0–2.5 m/s, hold 1.0–2.5 s, accelerate at 1.0–1.5 m/s²
+//!   back to v_e, cruise 1.5–3.5 s; a short-headway car (0.9 s) between it
+//!   and the ego (12–22 m + 0.8 s × v_e ahead) passes the waves on.
+//! - `slow_truck_target_lane` (1, 20 s): a truck of 12–16.5 m in a
+//!   neighbour lane (not a start lane), its rear 8–35 m ahead of the ego's
+//!   front, at 0.45–0.65 of the limit and at least 2 m/s below v_e.
+//! - `blind_spot` (1, 20 s): a car in a neighbour lane (not a start lane),
+//!   its front between 3 m behind the ego's rear bumper and 0.5 m behind
+//!   its centre, at v_e and driving like the experts, so it stays there.
+//! - `tailgater` (1, 20 s): a car 1 m + 0.25–0.45 s × v_e behind the ego
+//!   at v_e, with a 0.3–0.5 s headway, 1 m standstill gap and a desired
+//!   speed of 1.1 × the limit.
+//! - `bus_leader` (1, 30 s mostly): a bus of 11.5–13.5 m ahead, 35–70 m,
+//!   at 0.45–0.7 of the limit and at least 2.5 m/s below v_e; the lane to
+//!   its left is open.
+//! - `stopped_vehicle` (1, 30 s mostly): a stopped car ahead, far enough
+//!   for an IDM driver to stop from v_e (s*/1.6 to s*/1.6 + 30 m, s* the
+//!   IDM desired gap at v_e); the lane to its left is open.
+//!
+//! Experts in the braking families (cut-in, hard-braking leader,
+//! stop-and-go, lane drop) may brake up to [`EXPERT_MAX_BRAKE_HARD`]: a
+//! careful driver can drive them without collision, a naive one may not.
+//!
 //! **Experts.** In every start lane an IDM ego (a *ghost* of the traffic
 //! model) drives the lane in the same simulation, and the traffic reacts to
 //! it as it would to the ego of a real log; its rear-axle trajectory is the
@@ -66,7 +111,6 @@ use super::start::{
     META_ALT_EXPERTS, META_EGO_LANE, META_START_LANES, blocking_agent, start_lanes,
 };
 use super::traffic::{Driver, Road, Sample, Script, TrafficLog, TrafficSim, Vehicle};
-use point_sim::idm::IdmParams;
 use point_sim::lane_graph::road_from_reference;
 use point_sim::polyline::Polyline;
 use point_sim::scenario::FORMAT_VERSION;
@@ -97,7 +141,7 @@ pub const TRAFFIC_AHEAD: f64 = 260.0;
 pub const EXPERT_MAX_BRAKE: f64 = 5.0;
 /// Hardest braking an expert may need in the families built around braking
 /// (cut-in, hard-braking leader, stop-and-go, lane drop), below the
-/// physical limit [`IdmParams::MAX_BRAKE`] (m/s², positive).
+/// physical limit [`point_sim::idm::IdmParams::MAX_BRAKE`] (m/s², positive).
 pub const EXPERT_MAX_BRAKE_HARD: f64 = 7.0;
 /// Short scenario duration (s).
 pub const SHORT_DURATION: f64 = 20.0;
@@ -192,6 +236,32 @@ impl Template {
             Template::BlindSpot => "blind_spot",
             Template::Tailgater => "tailgater",
         }
+    }
+
+    /// Every template: v2's, then v3's families.
+    pub const ALL: [Template; 17] = [
+        Template::Plain,
+        Template::SlowLeader,
+        Template::TruckLeader,
+        Template::TruckAdjacent,
+        Template::FastFollower,
+        Template::DenseLane,
+        Template::Poi,
+        Template::PoiLeader,
+        Template::BusLeader,
+        Template::StoppedVehicle,
+        Template::CutIn,
+        Template::HardBrakingLeader,
+        Template::LaneDrop,
+        Template::StopAndGo,
+        Template::SlowTruckTargetLane,
+        Template::BlindSpot,
+        Template::Tailgater,
+    ];
+
+    /// The template stored under `name` in the metadata.
+    pub fn from_name(name: &str) -> Option<Template> {
+        Template::ALL.into_iter().find(|t| t.as_str() == name)
     }
 
     /// Whether the template is one of v3's harder-traffic families.

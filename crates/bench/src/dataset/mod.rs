@@ -25,6 +25,7 @@
 //! `instructions.jsonl` (input), `scenarios/`, `pairs.jsonl` and `splits/`
 //! (all generated).
 
+pub mod aggression;
 pub mod dry_run;
 pub mod generator;
 pub mod instructions;

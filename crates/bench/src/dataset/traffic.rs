@@ -32,7 +32,8 @@
 //!
 //! **Ending lanes.** A lane may end at a reference arc length
 //! ([`Road::lane_ends`]): its end is a standstill obstacle for the vehicles
-//! in it, nobody changes into it within [`ENDING_LANE_AVOID`] of the end,
+//! in it, nobody changes into it within [`ENDING_LANE_AVOID`] of the end
+//! (or into a lane that ends before one's own),
 //! and within [`MERGE_ZONE`] of the end everyone in it (ghosts included)
 //! merges into the neighbour lane as soon as MOBIL's safety criterion
 //! holds, every step, without the incentive test.
@@ -604,8 +605,9 @@ impl TrafficSim {
                 )
             };
             let margin = if forced {
-                // Mandatory: safety alone decides; prefer the better lane.
-                1.0 + a_me_new
+                // Mandatory: safety alone decides (a_me_new ≥ −b_safe here);
+                // prefer the better lane.
+                IdmParams::MAX_BRAKE + a_me_new
             } else {
                 incentive - driver.change_threshold - bias
             };
@@ -785,6 +787,107 @@ mod tests {
             ghost: false,
             script: None,
         }
+    }
+
+    #[test]
+    fn script_speed_profiles_by_hand() {
+        let brake = Script::Brake {
+            at: 1.0,
+            decel: 5.0,
+            to: 5.0,
+            hold: 2.0,
+        };
+        // From 20 m/s: 3 s of braking from 1 s, held from 4 s to 6 s.
+        assert_eq!(brake.speed_at(0.5, 20.0, 4.0), None);
+        assert_eq!(brake.speed_at(2.0, 20.0, 4.0), Some(15.0));
+        assert_eq!(brake.speed_at(5.0, 20.0, 4.0), Some(5.0));
+        assert_eq!(brake.speed_at(6.5, 20.0, 4.0), None);
+        // 10 m/s → 0 at 2 m/s² (5 s), 1 s stopped, back at 1 m/s² (10 s),
+        // 2 s cruising: a period of 18 s.
+        let wave = Script::StopAndGo {
+            at: 0.0,
+            decel: 2.0,
+            low: 0.0,
+            hold: 1.0,
+            accel: 1.0,
+            cruise: 2.0,
+        };
+        assert_eq!(wave.speed_at(2.5, 10.0, 4.0), Some(5.0));
+        assert_eq!(wave.speed_at(5.5, 10.0, 4.0), Some(0.0));
+        assert_eq!(wave.speed_at(8.0, 10.0, 4.0), Some(2.0));
+        assert_eq!(wave.speed_at(17.0, 10.0, 4.0), Some(10.0));
+        assert_eq!(wave.speed_at(20.5, 10.0, 4.0), Some(5.0));
+        assert_eq!(Script::Stopped.speed_at(3.0, 12.0, 4.0), Some(0.0));
+        // A cut-in at 1 s taking 3 s, then braking at 4 m/s² to 8 m/s.
+        let cut = Script::CutIn {
+            at: 1.0,
+            lane: 0,
+            decel: 4.0,
+            to: 8.0,
+        };
+        assert_eq!(cut.speed_at(3.9, 20.0, 3.0), None);
+        assert_eq!(cut.speed_at(5.0, 20.0, 3.0), Some(16.0));
+        assert_eq!(cut.speed_at(60.0, 20.0, 3.0), Some(8.0));
+    }
+
+    #[test]
+    fn a_scripted_hard_brake_is_followed_without_collision() {
+        let mut leader = car(2, 0, 40.0, 20.0, 20.0);
+        leader.script = Some(Script::Brake {
+            at: 1.0,
+            decel: 5.0,
+            to: 0.0,
+            hold: f64::INFINITY,
+        });
+        let log = TrafficSim::run(road(1), vec![car(1, 0, 0.0, 20.0, 20.0), leader], 100);
+        let lead = &log.samples[1];
+        // Free road until 1 s, then −5 m/s² (the cap, below IDM's
+        // acceleration): 15 m/s at 2 s, standing from 5 s.
+        assert!((lead[20].v - 15.0).abs() < 1e-9, "{}", lead[20].v);
+        assert!((lead[20].accel + 5.0).abs() < 1e-9);
+        assert!(lead[55].v.abs() < 1e-9, "{}", lead[55].v);
+        assert!(min_same_lane_gap(&road(1), &log).unwrap() > 0.5);
+    }
+
+    #[test]
+    fn a_scripted_cut_in_changes_lane_when_told() {
+        let mut cutter = car(2, 1, 20.0, 20.0, 20.0);
+        cutter.driver.may_change_lanes = false;
+        cutter.script = Some(Script::CutIn {
+            at: 1.0,
+            lane: 0,
+            decel: 0.0,
+            to: 0.0,
+        });
+        let log = TrafficSim::run(road(2), vec![car(1, 0, 0.0, 15.0, 15.0), cutter], 80);
+        let c = &log.samples[1];
+        // Decided in the step from 1.0 s, so the sample at 1.1 s is in lane 0.
+        assert_eq!(c.iter().position(|x| x.lane == 0), Some(11));
+        // The 4 s change ends centred in lane 0 (d = 0) at 5.0 s.
+        assert_eq!(c.iter().position(|x| x.d == 0.0), Some(50));
+        assert_eq!(log.lane_changes, 1);
+    }
+
+    #[test]
+    fn traffic_merges_before_its_lane_ends() {
+        let mut r = road(2);
+        r.lane_ends = vec![Some(300.0)];
+        // One car in the ending lane, one beside it a little behind.
+        let log = TrafficSim::run(
+            r.clone(),
+            vec![car(1, 0, 100.0, 15.0, 15.0), car(2, 1, 60.0, 15.0, 15.0)],
+            300,
+        );
+        let merging = &log.samples[0];
+        assert!(merging.last().unwrap().lane == 1);
+        // Never beyond the end of lane 0 while in it.
+        assert!(merging.iter().all(|x| x.lane == 1 || x.s + 2.25 <= 300.0 + 1e-9));
+        assert!(min_same_lane_gap(&r, &log).unwrap() > 1.0);
+        // Within the merge zone from the start, it merged at once (the
+        // other car is 35.5 m behind): decided in the first step.
+        assert_eq!(merging[1].lane, 1);
+        // Nobody moves into the ending lane.
+        assert!(log.samples[1].iter().all(|x| x.lane == 1));
     }
 
     #[test]
