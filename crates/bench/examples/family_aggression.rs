@@ -19,7 +19,10 @@ fn main() {
         .get(1)
         .cloned()
         .unwrap_or_else(|| "data/point/scenarios".into());
-    let per_family: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(usize::MAX);
+    let per_family: usize = args
+        .get(2)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(usize::MAX);
     let mut taken: BTreeMap<&'static str, usize> = BTreeMap::new();
     let chosen: Vec<Recipe> = recipes()
         .into_iter()
@@ -35,7 +38,12 @@ fn main() {
     for r in &chosen {
         let path = std::path::Path::new(&dir).join(format!("{}.json", r.name));
         let scenario = match Scenario::load(&path) {
-            Ok(s) if s.metadata.get("template").and_then(|v| v.as_str()) == Some(r.template.as_str()) => s,
+            Ok(s)
+                if s.metadata.get("template").and_then(|v| v.as_str())
+                    == Some(r.template.as_str()) =>
+            {
+                s
+            }
             _ => match generate(r) {
                 Ok(s) => s,
                 Err(e) => {
@@ -49,12 +57,19 @@ fn main() {
             Err(e) => eprintln!("{}: {e}", r.name),
         }
     }
-    println!("{:<24} {:>5} {:>16} {:>8}", "family", "runs", "collision-free %", "TTC %");
+    println!(
+        "{:<24} {:>5} {:>16} {:>8}",
+        "family", "runs", "collision-free %", "TTC %"
+    );
     for f in figures(&runs) {
         println!(
             "{:<24} {:>5} {:>16.1} {:>8.1}",
             f.family, f.runs, f.collision_free_pct, f.ttc_pct
         );
     }
-    println!("({} scenarios, {:.1} s)", chosen.len(), t0.elapsed().as_secs_f64());
+    println!(
+        "({} scenarios, {:.1} s)",
+        chosen.len(),
+        t0.elapsed().as_secs_f64()
+    );
 }

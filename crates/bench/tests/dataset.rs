@@ -512,11 +512,19 @@ fn experts_follow_their_lane_within_the_limit() {
                     .lane_at(&c)
                     .unwrap_or_else(|| panic!("{} {lane} {k}", s.name));
                 // An expert in a lane that ends merges into its target.
-                let start_id = map.lanes().iter().find(|l| map.lane_index(l.id) == lane).map(|l| l.id);
+                let start_id = map
+                    .lanes()
+                    .iter()
+                    .find(|l| map.lane_index(l.id) == lane)
+                    .map(|l| l.id);
                 let merges = start_id.and_then(|id| map.lane_end(id)).is_some();
                 let idx = map.lane_index(hit.lane);
                 if merges {
-                    assert!(idx == lane || idx == lane + 1, "{} lane {lane} step {k}", s.name);
+                    assert!(
+                        idx == lane || idx == lane + 1,
+                        "{} lane {lane} step {k}",
+                        s.name
+                    );
                 } else {
                     assert_eq!(idx, lane, "{} lane {lane} step {k}", s.name);
                     assert!(hit.frenet.d.abs() < 0.2, "{} lane {lane} step {k}", s.name);

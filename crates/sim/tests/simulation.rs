@@ -781,7 +781,8 @@ fn log_then_idm_abandons_a_cut_in_in_front_of_the_ego() {
 /// Two lanes along +x; lane 0 ends at x = 150 and merges into lane 1.
 fn lane_drop_map() -> MapSpec {
     let mut map = straight_road(2, 3.5, 400.0, 15.0);
-    map.lanes[0].centerline = Polyline::straight(Vec2::new(0.0, 0.0), Vec2::new(150.0, 0.0)).unwrap();
+    map.lanes[0].centerline =
+        Polyline::straight(Vec2::new(0.0, 0.0), Vec2::new(150.0, 0.0)).unwrap();
     map.lanes[0].merges_into = Some(LaneId(1));
     map
 }
@@ -811,7 +812,11 @@ fn idm_agent_merges_before_its_lane_ends() {
     let h = sim.history();
     // After one step it is still at y = 0 but on lane 1 (d = −3.5 · e^−0.05).
     let a1 = find(h, 1, 1).unwrap();
-    assert!((a1.pose.y - (3.5 - 3.5 * (-0.05f64).exp())).abs() < 1e-9, "{}", a1.pose.y);
+    assert!(
+        (a1.pose.y - (3.5 - 3.5 * (-0.05f64).exp())).abs() < 1e-9,
+        "{}",
+        a1.pose.y
+    );
     let last = find(h, 200, 1).unwrap();
     assert!((last.pose.y - 3.5).abs() < 1e-3, "{}", last.pose.y);
     assert!(last.pose.x > 200.0);

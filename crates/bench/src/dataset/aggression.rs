@@ -64,12 +64,8 @@ pub fn naive_idm_runs(scenario: &Scenario) -> Result<Vec<NaiveRun>, DatasetError
         let mut lp = ClosedLoop::new(None, LqrTracker::new(LqrConfig::nuplan()), "idm");
         let mut planner = IdmPlanner::new(Default::default());
         while lp.tick(&mut sim, &mut planner).is_some() {}
-        let m = point_sim::metrics::evaluate(
-            sim.history(),
-            &map,
-            inst.expert.as_deref(),
-            &inst.route,
-        );
+        let m =
+            point_sim::metrics::evaluate(sim.history(), &map, inst.expert.as_deref(), &inst.route);
         out.push(NaiveRun {
             scenario: scenario.name.clone(),
             family: family.clone(),

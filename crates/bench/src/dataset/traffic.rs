@@ -881,7 +881,11 @@ mod tests {
         let merging = &log.samples[0];
         assert!(merging.last().unwrap().lane == 1);
         // Never beyond the end of lane 0 while in it.
-        assert!(merging.iter().all(|x| x.lane == 1 || x.s + 2.25 <= 300.0 + 1e-9));
+        assert!(
+            merging
+                .iter()
+                .all(|x| x.lane == 1 || x.s + 2.25 <= 300.0 + 1e-9)
+        );
         assert!(min_same_lane_gap(&r, &log).unwrap() > 1.0);
         // Within the merge zone from the start, it merged at once (the
         // other car is 35.5 m behind): decided in the first step.
