@@ -14,6 +14,9 @@
 //!   to accelerate, ...).
 //! - [`dry_run`] carries out a label in a context with a nominal ego, so
 //!   that only realizable pairs are formed.
+//! - [`neutral`] is the method-neutral driver that carries out a label in
+//!   closed loop against the run's agent models ([`neutral::neutral_run`]),
+//!   plus the instruction-blind baseline runs for the non-trivial filter.
 //! - [`pairs`] holds the label rule ([`behaviours_for`]) and builds the pairs
 //!   (`data/point/pairs.jsonl`).
 //! - [`splits`] names the splits (`dev`, `smoke`, and the run-time `real`)
@@ -29,6 +32,7 @@ pub mod dry_run;
 pub mod generator;
 pub mod instructions;
 pub mod lane_traffic;
+pub mod neutral;
 pub mod pairs;
 pub mod regen;
 pub mod road;
