@@ -218,7 +218,6 @@ pub struct NeutralDriver {
     steps: Vec<LabelStep>,
     intents: Vec<IntentSpec>,
     pois: Vec<PointOfInterest>,
-    overtake_agent: Option<u32>,
     /// Index of the current step (== steps.len() when all are done).
     index: usize,
     phase: Phase,
@@ -252,7 +251,6 @@ impl NeutralDriver {
             steps: steps.to_vec(),
             intents: intents.to_vec(),
             pois: pois.to_vec(),
-            overtake_agent,
             index: 0,
             phase: Phase::Begin,
             home: None,
@@ -348,14 +346,11 @@ impl NeutralDriver {
     /// pull-over whose stop has a place.
     fn stop_applies(&self) -> Option<usize> {
         let step = self.steps.get(self.index)?;
-        let stop_step = self
-            .steps
-            .iter()
-            .skip(self.index)
-            .find(|s| s.intent == step.intent && matches!(s.role, Role::Stop | Role::KerbStop))?;
-        let has_place = self
-            .intent_of(stop_step)
-            .is_some_and(|i| i.place.is_some());
+        let stop_step =
+            self.steps.iter().skip(self.index).find(|s| {
+                s.intent == step.intent && matches!(s.role, Role::Stop | Role::KerbStop)
+            })?;
+        let has_place = self.intent_of(stop_step).is_some_and(|i| i.place.is_some());
         let here = matches!(step.role, Role::Stop | Role::KerbStop);
         (here || (has_place && step.role == Role::ToKerb)).then_some(step.intent)
     }
@@ -392,7 +387,8 @@ impl NeutralDriver {
                             _ => None,
                         };
                         if step.role == Role::OvertakeOut && self.pass_agent.is_none() {
-                            self.pass_agent = ctx.lane_view(home).and_then(|v| v.lead).map(|l| l.id);
+                            self.pass_agent =
+                                ctx.lane_view(home).and_then(|v| v.lead).map(|l| l.id);
                         }
                         match target {
                             Some(target) if ctx.lane_view(target).is_some() => Phase::Waiting {
@@ -415,9 +411,7 @@ impl NeutralDriver {
                             (Role::Speed, Behaviour::Accelerate, None) => {
                                 Some((v0 + SPEED_UP_MPS).min(limit))
                             }
-                            (Role::Speed, _, None) => {
-                                Some((v0 - SLOW_DOWN_MPS).max(0.5 * v0))
-                            }
+                            (Role::Speed, _, None) => Some((v0 - SLOW_DOWN_MPS).max(0.5 * v0)),
                             _ => self.cruise,
                         };
                         self.cruise = goal;
@@ -660,7 +654,15 @@ impl NeutralDriver {
             .and(self.stop_at)
             .map(|p| ctx.path.project(&p).s);
         let goal = self.goal(&ctx);
-        let profile = speed_profile(input.observation.time, ctx.rear_s, ego.v, goal, &leaders, stop, n);
+        let profile = speed_profile(
+            input.observation.time,
+            ctx.rear_s,
+            ego.v,
+            goal,
+            &leaders,
+            stop,
+            n,
+        );
         let lat = match self.phase {
             Phase::Changing {
                 anchor, d0, length, ..
@@ -886,7 +888,12 @@ fn speed_profile(
         if v <= 0.0 && a < 0.0 {
             a = 0.0;
         }
-        out.push(ProfilePoint { t: t0 + tau, s, v, a });
+        out.push(ProfilePoint {
+            t: t0 + tau,
+            s,
+            v,
+            a,
+        });
         let v_next = (v + a * DT).max(0.0);
         s += 0.5 * (v + v_next) * DT;
         v = v_next;
@@ -1180,7 +1187,11 @@ mod tests {
         let took = o.ended_s.unwrap() - o.acted_s.unwrap();
         assert!(took <= CHANGE_TIME_S + 2.0, "took {took} s");
         for k in step_at(h, o.ended_s.unwrap())..h.observations.len() {
-            assert!((centre(h, k).y - WIDTH).abs() < 0.35, "t = {}", k as f64 * DT);
+            assert!(
+                (centre(h, k).y - WIDTH).abs() < 0.35,
+                "t = {}",
+                k as f64 * DT
+            );
         }
         assert!(run.steps.len() == 1);
         assert_no_collision(h);
@@ -1250,7 +1261,11 @@ mod tests {
         assert!((front - 250.0).abs() < 1.0, "front bumper at {front}");
         // Stopped from then on.
         for k in step_at(h, o.ended_s.unwrap())..=last {
-            assert!(h.observations[k].ego.v < 0.15, "moving at t = {}", k as f64 * DT);
+            assert!(
+                h.observations[k].ego.v < 0.15,
+                "moving at t = {}",
+                k as f64 * DT
+            );
         }
         assert_no_collision(h);
     }
@@ -1295,7 +1310,11 @@ mod tests {
         let last = h.observations.len() - 1;
         let c = centre(h, last);
         assert!(c.y.abs() < 0.35, "ends at y = {}", c.y);
-        let other = h.observations[last].agents.iter().find(|a| a.id == 5).unwrap();
+        let other = h.observations[last]
+            .agents
+            .iter()
+            .find(|a| a.id == 5)
+            .unwrap();
         let ego_rear = c.x - 0.5 * veh.length;
         assert!(ego_rear > other.pose.x + 0.5 * other.length, "not ahead");
         assert_no_collision(h);
@@ -1359,7 +1378,9 @@ mod tests {
                 pair.id, pair.scenario, pair.intents, ends
             );
             let done = run.steps.len() == steps.len()
-                && ends.iter().all(|e| matches!(e, StepEnd::Done | StepEnd::TimedOut));
+                && ends
+                    .iter()
+                    .all(|e| matches!(e, StepEnd::Done | StepEnd::TimedOut));
             *by_class
                 .entry(if done { "done" } else { "not done" }.into())
                 .or_default() += 1;
