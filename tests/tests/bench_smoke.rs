@@ -101,7 +101,10 @@ fn strip_timing(mut r: RunRecord) -> String {
 /// without redoing or losing them.
 #[test]
 fn results_are_identical_for_any_thread_count_and_resume_skips() {
-    let methods = vec![Method::Ours { context: true }, Method::Idm];
+    let methods = vec![
+        Method::Ours { context: true },
+        Method::Idm { safety: false },
+    ];
     let a_dir = tmp("j1");
     let b_dir = tmp("j2");
     let a = runner::run(&config(a_dir.clone(), methods.clone(), 1, Some(4))).unwrap();
@@ -131,7 +134,10 @@ fn results_are_identical_for_any_thread_count_and_resume_skips() {
     std::fs::write(&path, cut).unwrap();
     let redo = runner::run(&config(
         b_dir.clone(),
-        vec![Method::Ours { context: true }, Method::Idm],
+        vec![
+            Method::Ours { context: true },
+            Method::Idm { safety: false },
+        ],
         2,
         Some(4),
     ))

@@ -82,7 +82,7 @@ struct RunArgs {
     /// Split: test (held-out instructions, the default), tune, dev (tune and test), smoke (CI, from tune) or real.
     #[arg(long, default_value = "test")]
     split: String,
-    /// Comma-separated methods: ours, ours:no-context, single:<planner> (or single:*), idm, pdm-closed, log-replay, dilu+, dilu++, mode1, diffusion-es-style.
+    /// Comma-separated methods: ours, ours:no-context, single:<planner> (or single:*), idm, pdm-closed, log-replay, dilu+, dilu++, mode1, diffusion-es-style. ours, single:*, dilu+, dilu++ and mode1 run above the safety layer; idm, pdm-closed, log-replay and diffusion-es-style run without it, or with it as <name>+safety.
     #[arg(long, default_value = "ours,idm,pdm-closed,log-replay,single:*")]
     methods: String,
     /// Interpreter backends for LLM-based methods, comma-separated: oracle, rules, local,

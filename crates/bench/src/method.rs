@@ -14,8 +14,12 @@
 //! LLM-based methods (`ours`, `dilu+`, `dilu++`, `mode1`,
 //! `diffusion-es-style`) take a backend (`--llm`): `oracle` (the labelled
 //! behaviours: the upper bound of each paradigm), `rules` (the keyword
-//! baseline), or an LLM backend. Every method runs above the same safety
-//! layer and tracker.
+//! baseline), or an LLM backend. Every method runs with the same LQR
+//! tracker. **Safety layer:** the methods built on our planners (`ours`,
+//! `ours:no-context`, `single:*`, `dilu+`, `dilu++`, `mode1`) run above our
+//! safety layer, which belongs to those planners; `idm`, `pdm-closed`,
+//! `log-replay` and `diffusion-es-style` run without it, as their authors
+//! define them, and with it as `<name>+safety` ([`Method::safety_layer`]).
 //!
 //! `diffusion-es-style` follows Diffusion-ES (Yang et al., CVPR 2024) in
 //! letting the LLM shape the reward that ranks sampled trajectories, but
@@ -39,11 +43,20 @@ pub enum Method {
     /// One planner for the whole scenario.
     Single(PlannerKind),
     /// nuPlan's IDM planner.
-    Idm,
+    Idm {
+        /// Whether it runs above our safety layer (`idm+safety`).
+        safety: bool,
+    },
     /// PDM-Closed.
-    PdmClosed,
+    PdmClosed {
+        /// Whether it runs above our safety layer (`pdm-closed+safety`).
+        safety: bool,
+    },
     /// The expert trajectory.
-    LogReplay,
+    LogReplay {
+        /// Whether it runs above our safety layer (`log-replay+safety`).
+        safety: bool,
+    },
     /// Mode II, instruction-free, following the expert route (`dilu+`).
     DiluPlus,
     /// Mode II with the instruction and the history (`dilu++`).
@@ -51,23 +64,42 @@ pub enum Method {
     /// Mode I: planner parameters set once (`mode1`).
     Mode1,
     /// LLM reward terms on PDM-Closed's proposals (`diffusion-es-style`).
-    DiffusionEs,
+    DiffusionEs {
+        /// Whether it runs above our safety layer
+        /// (`diffusion-es-style+safety`).
+        safety: bool,
+    },
 }
 
 impl Method {
     /// Parses a method name.
     pub fn parse(name: &str) -> Result<Method, String> {
         let name = name.trim();
+        let (base, safety) = match name.strip_suffix("+safety") {
+            Some(b) => (b, true),
+            None => (name, false),
+        };
+        let baseline = match base {
+            "idm" => Some(Method::Idm { safety }),
+            "pdm-closed" | "pdm_closed" => Some(Method::PdmClosed { safety }),
+            "log-replay" | "log_replay" => Some(Method::LogReplay { safety }),
+            "diffusion-es-style" | "diffusion-es" => Some(Method::DiffusionEs { safety }),
+            _ => None,
+        };
+        if let Some(m) = baseline {
+            return Ok(m);
+        }
+        if safety {
+            return Err(format!(
+                "`{name}`: only the baselines idm, pdm-closed, log-replay and diffusion-es-style take `+safety` (the other methods always run above the safety layer)"
+            ));
+        }
         Ok(match name {
             "ours" => Method::Ours { context: true },
             "ours:no-context" | "ours-no-context" => Method::Ours { context: false },
-            "idm" => Method::Idm,
-            "pdm-closed" | "pdm_closed" => Method::PdmClosed,
-            "log-replay" | "log_replay" => Method::LogReplay,
             "dilu+" => Method::DiluPlus,
             "dilu++" => Method::DiluPlusPlus,
             "mode1" | "mode-1" => Method::Mode1,
-            "diffusion-es-style" | "diffusion-es" => Method::DiffusionEs,
             _ => {
                 if let Some(p) = name.strip_prefix("single:") {
                     let kind = PlannerKind::ALL
@@ -81,11 +113,30 @@ impl Method {
                     Method::Single(kind)
                 } else {
                     return Err(format!(
-                        "unknown method `{name}`; expected ours, ours:no-context, single:<planner>, idm, pdm-closed, log-replay, dilu+, dilu++, mode1 or diffusion-es-style"
+                        "unknown method `{name}`; expected ours, ours:no-context, single:<planner>, idm, pdm-closed, log-replay, dilu+, dilu++, mode1 or diffusion-es-style (the four baselines also as <name>+safety)"
                     ));
                 }
             }
         })
+    }
+
+    /// Whether the method runs above our safety layer. The methods built on
+    /// our planners (`ours`, `dilu+`, `dilu++`, `mode1`, `single:*`) always
+    /// do: the layer belongs to those planners. The specialized baselines
+    /// and `diffusion-es-style` run as their authors define them, without
+    /// it, unless chosen as `<name>+safety`.
+    pub fn safety_layer(self) -> bool {
+        match self {
+            Method::Idm { safety }
+            | Method::PdmClosed { safety }
+            | Method::LogReplay { safety }
+            | Method::DiffusionEs { safety } => safety,
+            Method::Ours { .. }
+            | Method::Single(_)
+            | Method::DiluPlus
+            | Method::DiluPlusPlus
+            | Method::Mode1 => true,
+        }
     }
 
     /// Parses a comma-separated list; `single:*` expands to all five.
@@ -109,9 +160,9 @@ impl Method {
     pub fn defaults() -> Vec<Method> {
         let mut v = vec![
             Method::Ours { context: true },
-            Method::Idm,
-            Method::PdmClosed,
-            Method::LogReplay,
+            Method::Idm { safety: false },
+            Method::PdmClosed { safety: false },
+            Method::LogReplay { safety: false },
         ];
         v.extend(PlannerKind::ALL.into_iter().map(Method::Single));
         v
@@ -131,7 +182,7 @@ impl Method {
                 | Method::DiluPlus
                 | Method::DiluPlusPlus
                 | Method::Mode1
-                | Method::DiffusionEs
+                | Method::DiffusionEs { .. }
         )
     }
 
@@ -140,28 +191,42 @@ impl Method {
         match self {
             Method::Ours { .. } => "Mode III (scheduling)",
             Method::Single(_) => "single planner (ablation)",
-            Method::Idm | Method::PdmClosed | Method::LogReplay => "specialized",
+            Method::Idm { .. } | Method::PdmClosed { .. } | Method::LogReplay { .. } => {
+                "specialized"
+            }
             Method::DiluPlus | Method::DiluPlusPlus => "Mode II (behaviour selection)",
             Method::Mode1 => "Mode I (configuration)",
-            Method::DiffusionEs => "Mode I (reward shaping)",
+            Method::DiffusionEs { .. } => "Mode I (reward shaping)",
         }
     }
 }
 
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Method::Ours { context: true } => f.write_str("ours"),
-            Method::Ours { context: false } => f.write_str("ours:no-context"),
-            Method::Single(k) => write!(f, "single:{}", k.name()),
-            Method::Idm => f.write_str("idm"),
-            Method::PdmClosed => f.write_str("pdm-closed"),
-            Method::LogReplay => f.write_str("log-replay"),
-            Method::DiluPlus => f.write_str("dilu+"),
-            Method::DiluPlusPlus => f.write_str("dilu++"),
-            Method::Mode1 => f.write_str("mode1"),
-            Method::DiffusionEs => f.write_str("diffusion-es-style"),
+        let name = match self {
+            Method::Ours { context: true } => "ours",
+            Method::Ours { context: false } => "ours:no-context",
+            Method::Single(k) => return write!(f, "single:{}", k.name()),
+            Method::Idm { .. } => "idm",
+            Method::PdmClosed { .. } => "pdm-closed",
+            Method::LogReplay { .. } => "log-replay",
+            Method::DiluPlus => "dilu+",
+            Method::DiluPlusPlus => "dilu++",
+            Method::Mode1 => "mode1",
+            Method::DiffusionEs { .. } => "diffusion-es-style",
+        };
+        f.write_str(name)?;
+        let optional = matches!(
+            self,
+            Method::Idm { .. }
+                | Method::PdmClosed { .. }
+                | Method::LogReplay { .. }
+                | Method::DiffusionEs { .. }
+        );
+        if optional && self.safety_layer() {
+            f.write_str("+safety")?;
         }
+        Ok(())
     }
 }
 
@@ -175,7 +240,7 @@ mod tests {
             Method::DiluPlus,
             Method::DiluPlusPlus,
             Method::Mode1,
-            Method::DiffusionEs,
+            Method::DiffusionEs { safety: false },
         ];
         for m in Method::defaults()
             .into_iter()
@@ -189,7 +254,21 @@ mod tests {
         assert!(paradigms.iter().all(|m| m.uses_llm() && m.context()));
         assert_eq!(Method::DiluPlus.category(), "Mode II (behaviour selection)");
         assert_eq!(Method::Mode1.category(), "Mode I (configuration)");
-        assert_eq!(Method::DiffusionEs.category(), "Mode I (reward shaping)");
+        assert_eq!(
+            Method::DiffusionEs { safety: false }.category(),
+            "Mode I (reward shaping)"
+        );
+        // Baselines run without the safety layer unless asked; ours always
+        // has it.
+        let with = Method::parse("pdm-closed+safety").unwrap();
+        assert_eq!(with, Method::PdmClosed { safety: true });
+        assert_eq!(with.to_string(), "pdm-closed+safety");
+        assert!(with.safety_layer());
+        assert!(!Method::parse("log-replay").unwrap().safety_layer());
+        assert!(Method::parse("ours").unwrap().safety_layer());
+        assert!(Method::parse("single:decelerate").unwrap().safety_layer());
+        let err = Method::parse("ours+safety").unwrap_err();
+        assert!(err.contains("only the baselines"), "{err}");
         assert_eq!(
             Method::parse_list("dilu+,dilu++,mode1,diffusion-es-style").unwrap(),
             paradigms

@@ -12,7 +12,7 @@ use crate::dataset::{self, Pair, PairView, Split};
 use crate::latency::Latency;
 use crate::llm_spec::{Backends, SealedLabel};
 use crate::method::{LlmSpec, Method};
-use crate::realization::{self, EvalContext, Expected, Safety, Thresholds};
+use crate::realization::{self, EvalContext, Expected, Safety};
 use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
 use crate::report::{self, Summary, TimingBlock};
 use point_controller::{LqrConfig, LqrTracker};
@@ -22,7 +22,7 @@ use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, PlannerCommand, PlannerConfig, PlannerKind, PlannerStatus};
 use point_schedule_dsl::Behaviour;
 use point_schedule_dsl::intent::IntentSpec;
-use point_schedule_dsl::label::{self, RoadContext};
+use point_schedule_dsl::label;
 use point_sim::metrics::MetricReport;
 use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;
@@ -426,37 +426,15 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
     std::fs::rename(&tmp, path).map_err(io_err(path))
 }
 
-/// The evaluator's criteria for `pair` in the instantiated `scenario`:
-/// the label rule's steps ([`label::expand`]) mapped by
-/// [`realization::expectations`], with the context the evaluator judges
-/// them in. Fails when the pair's intents have no label in its road.
+/// The evaluator's criteria for `pair` in the instantiated `scenario`
+/// ([`realization::expected_for`] of [`Pair::evaluator_label`]). Fails when
+/// the pair's intents have no label in its road.
 pub fn expected_for<'a>(
     pair: &Pair,
     scenario: &'a Scenario,
     map: &'a LaneGraph,
 ) -> Result<(Vec<Expected>, EvalContext<'a>), label::LabelError> {
-    let steps = label::expand(
-        &pair.intents,
-        RoadContext {
-            lane_count: pair.lane_count,
-            ego_lane: pair.ego_lane,
-        },
-    )?;
-    let specs = IntentSpec::with_params(
-        &pair.intents,
-        pair.params.target_speed_mps,
-        pair.params.poi.as_deref(),
-    );
-    let ctx = EvalContext {
-        map,
-        vehicle: &scenario.ego.vehicle,
-        pois: &scenario.pois,
-        overtake_agent: pair.overtake_agent,
-        start_lane: pair.ego_lane,
-        time_budget: pair.time_budget_s,
-        thresholds: Thresholds::default(),
-    };
-    Ok((realization::expectations(&steps, &specs, &ctx), ctx))
+    realization::expected_for(&pair.evaluator_label(), scenario, map)
 }
 
 fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
@@ -688,8 +666,11 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
     };
     let mut sim = Simulation::new(scenario.clone(), map.clone(), TrafficMode::AsRecorded);
     let tracker = LqrTracker::new(LqrConfig::nuplan());
-    let safety = SafetyLayer::new(SafetyConfig::default());
-    let mut lp = ClosedLoop::new(Some(safety), tracker, job.method.to_string());
+    let safety = job
+        .method
+        .safety_layer()
+        .then(|| SafetyLayer::new(SafetyConfig::default()));
+    let mut lp = ClosedLoop::new(safety, tracker, job.method.to_string());
     let mut trace = TraceSummary::default();
 
     match job.method {
@@ -697,7 +678,7 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
         | Method::DiluPlus
         | Method::DiluPlusPlus
         | Method::Mode1
-        | Method::DiffusionEs => {
+        | Method::DiffusionEs { .. } => {
             let view = pair.view();
             let label = SealedLabel::of(pair);
             let mut drive = Drive {
@@ -719,7 +700,7 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
             let driven = match job.method {
                 Method::DiluPlus | Method::DiluPlusPlus => crate::mode2::drive(&mut drive),
                 Method::Mode1 => crate::mode1::drive(&mut drive),
-                Method::DiffusionEs => crate::reward_pdm::drive(&mut drive),
+                Method::DiffusionEs { .. } => crate::reward_pdm::drive(&mut drive),
                 _ => crate::scheduled::drive(&mut drive),
             };
             if let Err(e) = driven {
@@ -734,10 +715,10 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
                 lp.log().ticks.len() as u32;
             trace.outcome = "horizon".into();
         }
-        Method::Idm | Method::PdmClosed | Method::LogReplay => {
+        Method::Idm { .. } | Method::PdmClosed { .. } | Method::LogReplay { .. } => {
             let mut policy: Box<dyn EgoPlanner> = match job.method {
-                Method::Idm => Box::new(IdmPlanner::new(Default::default())),
-                Method::PdmClosed => Box::new(PdmClosed::default()),
+                Method::Idm { .. } => Box::new(IdmPlanner::new(Default::default())),
+                Method::PdmClosed { .. } => Box::new(PdmClosed::default()),
                 _ => Box::new(LogReplay::default()),
             };
             while lp.tick(&mut sim, policy.as_mut()).is_some() {}

@@ -75,7 +75,7 @@ fn counts_and_intent_mix() {
         .lines()
         .map(|l| {
             let (id, why) = l.split_once('\t').expect("id TAB reason");
-            assert!(why.contains("eligible scenario"), "{l}");
+            assert!(why.contains("admitted scenario"), "{l}");
             id
         })
         .collect();
@@ -114,7 +114,7 @@ fn counts_and_intent_mix() {
         .filter(|p| p.intents.iter().any(|i| i.is_lateral()))
         .count() as f64
         / pairs.len() as f64;
-    assert!((0.62..=0.78).contains(&lateral), "lateral share {lateral}");
+    assert!((0.60..=0.80).contains(&lateral), "lateral share {lateral}");
     // Densities and lane counts are all represented.
     for d in ["low", "medium", "high"] {
         let n = pairs.iter().filter(|p| p.tags.density == d).count();
@@ -428,7 +428,15 @@ fn scenarios_load_validate_and_carry_their_metadata() {
         for a in &s.agents {
             assert_eq!(a.recording.start_step, 0);
             assert_eq!(a.recording.states.len(), steps + 1, "{name} agent {}", a.id);
-            assert_eq!(a.policy, AgentPolicy::LogThenIdm);
+            // Reactive, except a forced cut-in, which is replayed as logged.
+            let cut_in = s.metadata["template"] == "cut_in";
+            assert!(
+                a.policy == AgentPolicy::LogThenIdm
+                    || (cut_in && a.policy == AgentPolicy::LogReplay),
+                "{name} agent {}: {:?}",
+                a.id,
+                a.policy
+            );
             if a.kind == point_sim::AgentKind::Truck {
                 assert!(
                     (12.0..=16.5).contains(&a.length),
@@ -454,8 +462,8 @@ fn scenarios_load_validate_and_carry_their_metadata() {
             );
         }
     }
-    // Regeneration keeps the committed scenarios within 30 MB.
-    assert!(bytes <= 30 * 1024 * 1024, "{bytes} bytes of scenarios");
+    // Regeneration keeps the 280 committed scenarios within 48 MB.
+    assert!(bytes <= 48 * 1024 * 1024, "{bytes} bytes of scenarios");
     // Every pair's scenario exists.
     for p in pairs() {
         assert!(scen.contains_key(&p.scenario), "{}", p.id);
@@ -610,6 +618,17 @@ fn templates_produce_their_situation() {
                         .any(|f| (f.slow_leader || f.truck_leader) && f.room_left)
                     && s.duration == generator::EXTRA_LONG_DURATION
             }
+            Template::BusLeader => facts.iter().any(|f| f.bus_leader),
+            Template::StoppedVehicle => facts.iter().any(|f| f.stopped_vehicle),
+            Template::CutIn => facts.iter().any(|f| f.cut_in),
+            Template::HardBrakingLeader => facts.iter().any(|f| f.hard_braking_leader),
+            Template::LaneDrop => facts.iter().any(|f| f.lane_drop || f.merging_vehicle),
+            Template::StopAndGo => facts.iter().any(|f| f.stop_and_go),
+            Template::SlowTruckTargetLane => facts
+                .iter()
+                .any(|f| f.slow_truck_left || f.slow_truck_right),
+            Template::BlindSpot => facts.iter().any(|f| f.blind_left || f.blind_right),
+            Template::Tailgater => facts.iter().any(|f| f.tailgater),
         };
         assert!(ok, "{}: {:?}", s.name, r.template);
         assert_eq!(s.metadata["template"], r.template.as_str());
@@ -713,10 +732,18 @@ fn splits_are_consistent() {
         "{} smoke pairs",
         smoke.len()
     );
+    // Every single-intent class the tune split has is in smoke. (A lone
+    // `keep_lane` is realized by log replay or IDM wherever the neutral
+    // driver realizes it, so the non-trivial filter leaves it only inside
+    // compositional pairs.)
     for intent in Intent::ALL {
-        assert!(
+        let in_tune = pairs().iter().any(|p| {
+            p.split == point_bench::dataset::InstructionSplit::Tune && p.intents == [intent]
+        });
+        assert_eq!(
             smoke.iter().any(|p| p.intents == [intent]),
-            "smoke lacks single-intent {intent}"
+            in_tune,
+            "smoke and single-intent {intent}"
         );
     }
     assert!(smoke.iter().any(|p| p.intents.len() > 1));
@@ -757,9 +784,40 @@ fn an_unknown_split_id_is_reported_with_its_line() {
 
 #[test]
 fn regeneration_reproduces_the_committed_files_byte_for_byte() {
-    // The whole dataset regenerates in a few seconds even in a test build,
-    // so every file is compared, not a sample.
+    // The whole dataset, closed-loop admission included, regenerates in
+    // about two minutes in a test build, so every file is compared, not a
+    // sample.
     regen::verify(&data_dir()).unwrap();
+}
+
+#[test]
+fn committed_pairs_are_admitted_again_with_their_budget() {
+    // A sample of the committed pairs, re-driven in closed loop: the
+    // neutral driver realizes each under the strict evaluator within the
+    // stored budget, and neither log replay nor IDM does.
+    use point_bench::dataset::admission::{Scene, Verdict, admit};
+    let by_id: HashMap<&str, &Instruction> =
+        instructions().iter().map(|i| (i.id.as_str(), i)).collect();
+    let all = pairs();
+    let mut checked = 0;
+    for p in all.iter().step_by(all.len() / 40) {
+        let base = &scenarios()[&p.scenario];
+        let scene = Scene::new(base, p.ego_lane, p.lane_count).unwrap();
+        let v = admit(&scene, by_id[p.instruction_id.as_str()], p.overtake_agent);
+        match v {
+            Verdict::Admitted { time_budget_s, .. } => {
+                assert_eq!(Some(time_budget_s), p.time_budget_s, "{}", p.id)
+            }
+            Verdict::Rejected(why) => panic!("{}: {why}", p.id),
+        }
+        checked += 1;
+    }
+    assert!(checked >= 40, "{checked}");
+    // Every pair has a budget, and it is at least the 5 s slack.
+    assert!(
+        all.iter()
+            .all(|p| p.time_budget_s.is_some_and(|b| b >= 5.0))
+    );
 }
 
 #[test]

@@ -4,7 +4,8 @@
 //! to. This test fails when the sources of the planners, the schedule DSL,
 //! the LLM client (code and prompts), or the method drivers of the bench
 //! (`scheduled.rs`, `mode1.rs`, `mode2.rs`, `reward_pdm.rs`,
-//! `interpretation.rs`, `llm_spec.rs`)
+//! `interpretation.rs`, `llm_spec.rs`) and the dataset's neutral driver
+//! (`dataset/neutral.rs`)
 //!
 //! - name the evaluator's module (`realization`, in code or in docs) or one
 //!   of its distinctive items, or
@@ -117,6 +118,9 @@ fn checked_files() -> Vec<PathBuf> {
         "reward_pdm.rs",
         "interpretation.rs",
         "llm_spec.rs",
+        // The dataset's neutral driver: the pair filter judges its runs
+        // with the evaluator, so the driver itself must not aim at it.
+        "dataset/neutral.rs",
     ] {
         let p = bench.join("src").join(f);
         assert!(p.is_file(), "{} is gone: update this test", p.display());

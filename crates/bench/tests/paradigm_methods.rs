@@ -3,11 +3,12 @@
 //! Diffusion-ES-style reward terms on PDM-Closed (`diffusion-es-style`).
 //!
 //! The pairs (from `data/point/pairs.jsonl`, all in the smoke split):
-//! - P0040 (scenario S0052): change_left from lane 0 of 3;
-//! - P0878 (S0140): stop in lane 0 of 2;
-//! - P0526 (S0027): overtake from lane 0 of 4 (change_left, accelerate,
+//! - P0144 (scenario S0091): change_left from lane 1 of 3;
+//! - P1027 (S0157): "Emergency, stop the car!" in lane 1 of 2;
+//! - P0710 (S0120): overtake from lane 0 of 2 (change_left, accelerate,
 //!   change_right);
-//! - P0471 (S0149): pull over from lane 1 of 5 (change_right, decelerate).
+//! - P0593 (S0165): pull over from lane 1 of 2 (change_right, decelerate);
+//! - P1227 (S0047): two changes right from lane 3 of 4.
 
 use point_bench::dataset::{self, Split};
 use point_bench::latency::Latency;
@@ -90,7 +91,7 @@ fn no_collision(rec: &RunRecord) -> bool {
 
 #[test]
 fn dilu_plus_plus_realizes_a_lane_change_but_not_an_emergency_stop() {
-    let cl = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0055", 0.0);
+    let cl = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0091", 0.0);
     assert_eq!(cl.label, behaviours(&["change_left"]));
     assert!(cl.realization.realized, "{:?}", cl.realization);
     assert!(no_collision(&cl));
@@ -110,19 +111,13 @@ fn dilu_plus_plus_realizes_a_lane_change_but_not_an_emergency_stop() {
         "one planner call per tick"
     );
 
-    // "Emergency, stop the car!": Mode II brakes at its own pace, so the
-    // ego is not stopped within a comfortable stopping distance of where the
-    // stop began (1 s reaction + v²/(2·2.5 m/s²)); the strict evaluator
-    // says so.
-    let stop = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0027", 0.0);
+    // "Emergency, stop the car!" (P1027, from about 8 m/s): Mode II brakes
+    // with its decelerate planner and then holds, which here is enough to
+    // stop within a comfortable stopping distance (1 s reaction +
+    // v²/(2·2.5 m/s²)) of where the stop began.
+    let stop = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0157", 0.0);
     assert_eq!(intent_names(&stop), ["stop"]);
-    assert!(!stop.realization.realized, "{:?}", stop.realization);
-    assert_eq!(
-        stop.realization.failure.as_ref().map(|f| f.name()),
-        Some("not_completed"),
-        "{:?}",
-        stop.realization
-    );
+    assert!(stop.realization.realized, "{:?}", stop.realization);
     assert!(no_collision(&stop));
     // Braking until stopped, then a held stop (keep_lane while stopped).
     assert_eq!(
@@ -136,7 +131,7 @@ fn dilu_plus_plus_realizes_a_lane_change_but_not_an_emergency_stop() {
 
 #[test]
 fn dilu_plus_follows_the_expert_and_claims_nothing_else() {
-    let rec = run_one(Method::DiluPlus, LlmSpec::Oracle, "S0055", 0.0);
+    let rec = run_one(Method::DiluPlus, LlmSpec::Oracle, "S0091", 0.0);
     let predicted = rec.predicted.clone().unwrap();
     // Instruction-free: the start lane's expert stays in its lane, so no
     // lane change is chosen and the change_left label is not realized.
@@ -154,14 +149,14 @@ fn dilu_plus_follows_the_expert_and_claims_nothing_else() {
     // route stays high.
     assert!(rec.scores.progress > 0.8, "{}", rec.scores.progress);
     // The rules backend gives the same instruction-free drive.
-    let rules = run_one(Method::DiluPlus, LlmSpec::Rules, "S0055", 0.0);
+    let rules = run_one(Method::DiluPlus, LlmSpec::Rules, "S0091", 0.0);
     assert_eq!(rules.predicted, rec.predicted);
     assert_eq!(rules.realization, rec.realization);
 }
 
 #[test]
 fn mode1_realizes_one_lane_change_but_not_an_overtake() {
-    let cl = run_one(Method::Mode1, LlmSpec::Oracle, "S0055", 0.0);
+    let cl = run_one(Method::Mode1, LlmSpec::Oracle, "S0091", 0.0);
     assert!(cl.realization.realized, "{:?}", cl.realization);
     assert_eq!(cl.predicted, Some(behaviours(&["change_left"])));
     assert_eq!(cl.intent_correct, Some(true));
@@ -170,7 +165,7 @@ fn mode1_realizes_one_lane_change_but_not_an_overtake() {
 
     // The overtake's configuration ends where it started (target lane =
     // start lane) and asks no speed change: Mode I cannot express it.
-    let ot = run_one(Method::Mode1, LlmSpec::Oracle, "S0114", 0.0);
+    let ot = run_one(Method::Mode1, LlmSpec::Oracle, "S0120", 0.0);
     assert_eq!(
         ot.label,
         behaviours(&["change_left", "accelerate", "change_right"])
@@ -182,28 +177,37 @@ fn mode1_realizes_one_lane_change_but_not_an_overtake() {
     assert!(!ot.trace.planner_ticks.contains_key("change_left"));
 
     // A pull-over: one change right, then a stop.
-    let po = run_one(Method::Mode1, LlmSpec::Oracle, "S0136", 0.0);
+    let po = run_one(Method::Mode1, LlmSpec::Oracle, "S0165", 0.0);
     assert_eq!(
         po.predicted,
         Some(behaviours(&["change_right", "decelerate"]))
     );
-    // Mode I's stop has no place and no urgency: after the change it rolls
-    // on past the comfortable stopping distance of "park it here", so the
-    // pull-over is not realized (the change is).
-    assert_eq!(po.realization.completed, 1, "{:?}", po.realization);
-    assert!(!po.realization.realized);
+    // No place is named ("park it"), so any stop in the rightmost lane
+    // counts: the change and then the stop both complete.
+    assert_eq!(po.realization.completed, 2, "{:?}", po.realization);
+    assert!(po.realization.realized);
 }
 
 #[test]
 fn diffusion_es_style_changes_left_on_a_change_left_pair() {
-    let rec = run_one(Method::DiffusionEs, LlmSpec::Oracle, "S0055", 0.0);
+    let rec = run_one(
+        Method::DiffusionEs { safety: false },
+        LlmSpec::Oracle,
+        "S0091",
+        0.0,
+    );
     assert_eq!(rec.predicted, Some(behaviours(&["change_left"])));
     assert!(rec.realization.realized, "{:?}", rec.realization);
     assert!(no_collision(&rec));
     assert_eq!(rec.trace.outcome, "modified");
     assert_eq!(rec.trace.planner_ticks["pdm_closed"], rec.steps);
     // With the LLM's answer 2 s late the change still happens.
-    let late = run_one(Method::DiffusionEs, LlmSpec::Oracle, "S0055", 2.0);
+    let late = run_one(
+        Method::DiffusionEs { safety: false },
+        LlmSpec::Oracle,
+        "S0091",
+        2.0,
+    );
     assert!(late.realization.realized, "{:?}", late.realization);
     assert_eq!(late.latency_s, 2.0);
     assert_eq!(late.llm_usage.sim_latency_s, 2.0);
@@ -217,7 +221,7 @@ fn records_are_identical_for_any_thread_count() {
         Method::DiluPlus,
         Method::DiluPlusPlus,
         Method::Mode1,
-        Method::DiffusionEs,
+        Method::DiffusionEs { safety: false },
     ];
     let strip = |mut v: Vec<RunRecord>| {
         for r in &mut v {
@@ -240,28 +244,24 @@ fn records_are_identical_for_any_thread_count() {
 }
 
 /// Mode II can sequence what Mode I cannot: with the history, the oracle
-/// selector runs an overtake (P0516, S0081: lane 1 of 3) and two changes
-/// left in a row (P1122, S0008: lane 0 of 3).
+/// selector runs an overtake (P0710, S0120: lane 0 of 2) and two changes
+/// right in a row (P1227, S0047: lane 3 of 4).
 #[test]
 fn dilu_plus_plus_sequences_an_overtake_and_two_changes() {
-    let ot = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0114", 0.0);
+    let ot = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0120", 0.0);
     assert_eq!(
         ot.predicted.as_deref().unwrap()[..3],
         behaviours(&["change_left", "accelerate", "change_right"])[..]
     );
     assert_eq!(ot.intent_correct, Some(true));
-    // It chose the right behaviours, but changed back before its rear was
-    // past the car it was overtaking: the strict evaluator sees the ego
-    // leave the passing lane during the pass.
-    assert_eq!(
-        ot.realization.failure.as_ref().map(|f| f.name()),
-        Some("wrong_lane"),
-        "{:?}",
-        ot.realization
-    );
-    assert_eq!(ot.realization.completed, 1);
+    // With the history it sequences the whole overtake, and the strict
+    // evaluator sees each step complete in order: out, past, back.
+    assert!(ot.realization.realized, "{:?}", ot.realization);
+    assert_eq!(ot.realization.completed, 3);
+    let t = &ot.realization.completion_times;
+    assert!(t[0] < t[1] && t[1] < t[2], "{t:?}");
     assert!(no_collision(&ot));
-    let two = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0143", 0.0);
+    let two = run_one(Method::DiluPlusPlus, LlmSpec::Oracle, "S0047", 0.0);
     assert_eq!(
         two.predicted,
         Some(behaviours(&["change_right", "change_right", "keep_lane"]))

@@ -86,7 +86,7 @@ fn missing_files_are_command_errors() {
 fn scenario_context_is_used() {
     // A one-lane road: the overtake's left change would leave it.
     let mut scenario = serde_json::json!({
-        "version": 1,
+        "version": 2,
         "name": "one-lane",
         "map": point_sim::lane_graph::straight_road(1, 3.5, 500.0, 30.0),
         "ego": {"initial": {"pose": {"x": 10.0, "y": 0.0, "heading": 0.0}, "v": 20.0, "a": 0.0, "steer": 0.0, "steer_rate": 0.0}},

@@ -13,8 +13,8 @@
 //! the log.
 //!
 //! **Made to be realizable.** The situations are built so that the labels
-//! paired with them can be carried out ([`super::dry_run`] checks each
-//! pair):
+//! paired with them can be carried out (the closed-loop
+//! [`super::admission`] checks each pair):
 //! - the ego mostly ([`ROOM_SPEED_P`]) starts at least
 //!   [`situations::ROOM_HEADROOM`] + 0.5 m/s below the limit, so it can
 //!   speed up;
@@ -44,12 +44,13 @@
 //! ([`super::traffic::Script`]) follow a speed profile that only ever caps
 //! their IDM acceleration.
 //! - `cut_in` (2 per 28, 20 s): a car in a neighbour lane (not a start
-//!   lane), 4.5–6.5 m/s faster than the ego, starts a forced lane change
+//!   lane), 0.5–2.5 m/s faster than the ego, starts a forced lane change
 //!   into the start lane at 1.0–2.5 s, taking 2.5–3.2 s; half-way through
-//!   it its rear is 5–11 m ahead of the ego's front. Once in, it brakes at
-//!   3.5–5.0 m/s² to 0.45–0.65 v_e and holds that speed.
+//!   it its rear is 2–5 m ahead of the ego's front. Once in, it brakes at
+//!   5–7 m/s² to 0.2–0.4 v_e and holds that speed. It is replayed as
+//!   logged (`LogReplay`): it does not abandon the change for the ego.
 //! - `hard_braking_leader` (2, 20 s): a leader at the ego's speed, 2 m +
-//!   0.9–1.3 s × v_e ahead, brakes at 4–6 m/s² from 1.5–4.0 s down to
+//!   0.7–1.1 s × v_e ahead, brakes at 5–7 m/s² from 1.5–4.0 s down to
 //!   0–0.35 v_e, holds 1.5–3.5 s, then drives on.
 //! - `lane_drop` (2, 30 s): the rightmost lane ends 9–14 s at the limit
 //!   ahead (150–400 m) and merges into lane 1 (`merges_into`); its traffic,
@@ -77,9 +78,10 @@
 //!   for an IDM driver to stop from v_e (s*/1.6 to s*/1.6 + 30 m, s* the
 //!   IDM desired gap at v_e); the lane to its left is open.
 //!
-//! Experts in the braking families (cut-in, hard-braking leader,
-//! stop-and-go, lane drop) may brake up to [`EXPERT_MAX_BRAKE_HARD`]: a
-//! careful driver can drive them without collision, a naive one may not.
+//! Experts in the braking families (stop-and-go, lane drop) may brake up to
+//! [`EXPERT_MAX_BRAKE_HARD`], and behind a forced cut-in or a hard-braking
+//! leader up to the physical limit ([`EXPERT_MAX_BRAKE_CUT_IN`]): a careful
+//! driver can drive them without collision, a naive one may not.
 //!
 //! **Experts.** In every start lane an IDM ego (a *ghost* of the traffic
 //! model) drives the lane in the same simulation, and the traffic reacts to
@@ -143,6 +145,11 @@ pub const EXPERT_MAX_BRAKE: f64 = 5.0;
 /// (cut-in, hard-braking leader, stop-and-go, lane drop), below the
 /// physical limit [`point_sim::idm::IdmParams::MAX_BRAKE`] (m/s², positive).
 pub const EXPERT_MAX_BRAKE_HARD: f64 = 7.0;
+/// Hardest braking an expert may need behind a forced cut-in or a
+/// hard-braking leader: the physical limit of the simulator's IDM (m/s²,
+/// positive). A car that cuts in 2–5 m ahead and then brakes leaves no room
+/// for a gentler answer.
+pub const EXPERT_MAX_BRAKE_CUT_IN: f64 = point_sim::idm::IdmParams::MAX_BRAKE;
 /// Short scenario duration (s).
 pub const SHORT_DURATION: f64 = 20.0;
 /// Long scenario duration, for pairs that need it (s).
@@ -284,13 +291,11 @@ impl Template {
 
     /// Hardest braking the template's experts may need (m/s², positive):
     /// [`EXPERT_MAX_BRAKE`], or [`EXPERT_MAX_BRAKE_HARD`] for the families
-    /// built around braking.
+    /// built around braking ([`EXPERT_MAX_BRAKE_CUT_IN`] for a cut-in).
     pub fn expert_max_brake(self) -> f64 {
         match self {
-            Template::CutIn
-            | Template::HardBrakingLeader
-            | Template::StopAndGo
-            | Template::LaneDrop => EXPERT_MAX_BRAKE_HARD,
+            Template::CutIn | Template::HardBrakingLeader => EXPERT_MAX_BRAKE_CUT_IN,
+            Template::StopAndGo | Template::LaneDrop => EXPERT_MAX_BRAKE_HARD,
             _ => EXPERT_MAX_BRAKE,
         }
     }
@@ -1266,10 +1271,10 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
                     l - 1
                 };
                 let len = uniform(&mut rng, 4.3, 4.9);
-                let v_c = round3(v_e + rng.random_range(4.5..6.5));
+                let v_c = round3(v_e + rng.random_range(0.5..2.5));
                 let lct = uniform(&mut rng, 2.5, 3.2);
                 let at = uniform(&mut rng, 1.0, 2.5);
-                let gap_x = rng.random_range(5.0..11.0);
+                let gap_x = rng.random_range(2.0..5.0);
                 let g0 = gap_x - (v_c - v_e) * (at + lct / 2.0);
                 let dx = front + g0 + len / 2.0;
                 let d = Driver {
@@ -1284,8 +1289,8 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
                 let script = Script::CutIn {
                     at,
                     lane: l,
-                    decel: uniform(&mut rng, 3.5, 5.0),
-                    to: round3(v_e * rng.random_range(0.45..0.65)),
+                    decel: uniform(&mut rng, 5.0, 7.0),
+                    to: round3(v_e * rng.random_range(0.2..0.4)),
                 };
                 b.add_scripted(
                     AgentKind::Vehicle,
@@ -1309,12 +1314,12 @@ fn generate_attempt(recipe: &Recipe, attempt: u32) -> Result<Scenario, String> {
             Role::CutInSource => {}
             Role::HardBraking => {
                 let len = uniform(&mut rng, 4.3, 5.0);
-                let gap = 2.0 + v_e * rng.random_range(0.9..1.3);
+                let gap = 2.0 + v_e * rng.random_range(0.7..1.1);
                 let mut d = Driver::car(v_e);
                 d.may_change_lanes = false;
                 let script = Script::Brake {
                     at: uniform(&mut rng, 1.5, 4.0),
-                    decel: uniform(&mut rng, 4.0, 6.0),
+                    decel: uniform(&mut rng, 5.0, 7.0),
                     to: round3(v_e * rng.random_range(0.0..0.35)),
                     hold: uniform(&mut rng, 1.5, 3.5),
                 };
@@ -1730,7 +1735,14 @@ fn assemble(
             kind: v.kind,
             length: v.length,
             width: v.width,
-            policy: AgentPolicy::LogThenIdm,
+            // A forced cut-in is replayed as logged: under `LogThenIdm`
+            // the simulator would abandon a change that makes the ego
+            // brake hard, and that is the point of this family.
+            policy: if matches!(v.script, Some(Script::CutIn { .. })) {
+                AgentPolicy::LogReplay
+            } else {
+                AgentPolicy::LogThenIdm
+            },
             idm: Some(v.driver.idm()),
             recording: Recording {
                 start_step: 0,

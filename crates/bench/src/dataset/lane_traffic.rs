@@ -2,8 +2,7 @@
 //! every 0.1 s step, which vehicles are in which lane and where they are
 //! along the start lane, plus the start lane's expert. [`super::situations`]
 //! derives its time-dependent facts from it (room to accelerate, the first
-//! acceptable gap beside the ego) and [`super::dry_run`] drives a nominal ego
-//! through a label against it.
+//! acceptable gap beside the ego).
 //!
 //! **Frame.** Positions are arc lengths `s` of box centres along the start
 //! lane's centerline; lateral offsets `d` are measured from it (left

@@ -12,14 +12,17 @@
 //! - [`situations`] decides, from a scenario file alone, which `needs` a
 //!   start lane provides (slow leader, truck beside, dense target lane, room
 //!   to accelerate, ...).
-//! - [`dry_run`] carries out a label in a context with a nominal ego, so
-//!   that only realizable pairs are formed.
 //! - [`neutral`] is the method-neutral driver that carries out a label in
 //!   closed loop against the run's agent models ([`neutral::neutral_run`]),
 //!   plus the instruction-blind baseline runs for the non-trivial filter.
-//! - [`pairs`] holds the label rule ([`behaviours_for`]) and builds the pairs
+//! - [`admission`] admits a candidate pair only if the neutral driver
+//!   realizes it under the strict evaluator and neither log replay nor IDM
+//!   does; it sets the pair's time budget.
+//! - [`aggression`] measures how hard a scenario family is for a naive
+//!   IDM driver (collisions, TTC).
+//! - [`pairs`] applies the label rule ([`behaviours_for`]) and builds the pairs
 //!   (`data/point/pairs.jsonl`).
-//! - [`splits`] names the splits (`dev`, `smoke`, and the run-time `real`)
+//! - [`splits`] names the splits (`test`, `tune`, `dev`, `smoke`, and the run-time `real`)
 //!   and loads them ([`load_split`]).
 //! - [`regen`] rewrites every generated file byte for byte ([`regenerate`])
 //!   or checks the committed ones against a fresh generation ([`verify`]).
@@ -28,8 +31,8 @@
 //! `instructions.jsonl` (input), `scenarios/`, `pairs.jsonl` and `splits/`
 //! (all generated).
 
+pub mod admission;
 pub mod aggression;
-pub mod dry_run;
 pub mod generator;
 pub mod instructions;
 pub mod lane_traffic;
@@ -41,6 +44,8 @@ pub mod seed;
 pub mod situations;
 pub mod splits;
 pub mod start;
+#[cfg(test)]
+pub(crate) mod test_scenes;
 pub mod traffic;
 
 pub use generator::GENERATOR_VERSION;

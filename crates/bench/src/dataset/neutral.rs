@@ -7,17 +7,22 @@
 //! IDM law ([`point_sim::idm`]), the baselines' reference path
 //! ([`LanePath`]) and its own documented rules. It uses none of the MPC
 //! planners, the schedule interpreter or the safety layer, and nothing
-//! from the realization evaluator: its amounts are chosen from a
+//! from the benchmark's judge: its amounts are chosen from a
 //! passenger's point of view, and whether it realized a label is decided by
-//! running the evaluator on the history it leaves ([`neutral_run`]).
+//! judging the history it leaves ([`neutral_run`], in
+//! [`super::admission`]).
 //!
 //! **Longitudinal.** IDM with human-driver parameters ([`HUMAN_IDM`]:
 //! time headway 1.5 s, standstill gap 2 m, acceleration 1.5 m/s²,
 //! comfortable braking 2 m/s², exponent 4) behind the nearest vehicle
 //! ahead in every lane it occupies (one lane while keeping it, both during a
 //! lane change, until its box is wholly inside the target lane), towards its speed goal: the lane's limit, or the goal of
-//! the last speed step. Above the goal (a slow-down) the free-road term is
-//! limited to [`SLOW_DOWN_DECEL`]; following a leader may brake harder.
+//! the last speed step. On a free road it holds the goal like a driver
+//! with cruise control rather than IDM's slow asymptotic approach (whose
+//! last metre per second takes ~10 s at δ = 4): the free-road acceleration
+//! is [`SPEED_GAIN`] × (goal − v), at most IDM's 1.5 m/s² and at least
+//! −[`SLOW_DOWN_DECEL`]; following a leader (IDM's interaction term) may
+//! brake harder.
 //! Leaders are forecast at constant speed over the 4 s horizon.
 //!
 //! **The steps**, one per [`LabelStep`] in order:
@@ -49,7 +54,8 @@ use point_planners::baselines::{IdmPlanner, LogReplay};
 use point_planners::closed_loop::ClosedLoop;
 use point_planners::{EgoPlanner, Plan, PlanInfo, PlannerStatus, PlanningInput};
 use point_schedule_dsl::ast::Behaviour;
-use point_schedule_dsl::intent::{IntentSpec, LabelStep, Role};
+use point_schedule_dsl::intent::IntentSpec;
+use point_schedule_dsl::label::{LabelStep, Role};
 use point_sim::frenet::Frenet;
 use point_sim::idm::IdmParams;
 use point_sim::scene_graph::LaneView;
@@ -106,6 +112,8 @@ pub const DROP_BACK_MPS: f64 = 2.0;
 pub const SPEED_UP_MPS: f64 = 4.0;
 /// "Slow down" without a stated speed (m/s under the step's start speed).
 pub const SLOW_DOWN_MPS: f64 = 5.0;
+/// Gain of the free-road speed keeping (1/s): a 2 s time constant.
+pub const SPEED_GAIN: f64 = 0.5;
 /// Free-road deceleration towards a lower speed goal (m/s², positive).
 pub const SLOW_DOWN_DECEL: f64 = 1.5;
 /// A speed step is settled within this of its goal (m/s).
@@ -859,8 +867,9 @@ fn gap_acceptable(ctx: &Tick<'_>, target: usize, goal: f64) -> bool {
 }
 
 /// The longitudinal profile over `n` steps of 0.1 s from rear-axle arc
-/// length `s0` and speed `v0` at time `t0`: [`HUMAN_IDM`] towards `goal`
-/// (free-road slow-down limited to [`SLOW_DOWN_DECEL`]) behind every leader
+/// length `s0` and speed `v0` at time `t0`: speed keeping towards `goal`
+/// ([`SPEED_GAIN`], limited to [`SLOW_DOWN_DECEL`] and IDM's acceleration)
+/// less [`HUMAN_IDM`]'s interaction term behind every leader
 /// in `leaders` (bumper gap now, speed; forecast at constant speed), and, with
 /// a rear-axle stop point `stop`, the stop rule of the module docs.
 fn speed_profile(
@@ -877,10 +886,13 @@ fn speed_profile(
     let (mut s, mut v) = (s0, v0.max(0.0));
     for k in 0..=n {
         let tau = k as f64 * DT;
-        let free = idm.accel(v, goal, None).max(-SLOW_DOWN_DECEL);
+        let free = (SPEED_GAIN * (goal - v)).clamp(-SLOW_DOWN_DECEL, idm.max_accel);
         let mut a = leaders.iter().fold(free, |a, &(gap, vl)| {
             let gap_now = gap + vl.max(0.0) * tau - (s - s0);
-            a.min(idm.accel(v, goal.max(v), Some((gap_now, vl))))
+            // IDM's interaction term on top of the free-road speed keeping.
+            let v0 = goal.max(v);
+            let interaction = idm.accel(v, v0, None) - idm.accel(v, v0, Some((gap_now, vl)));
+            a.min(free - interaction)
         });
         if let Some(s_stop) = stop {
             a = a.min(stop_accel(s_stop - s, v));
@@ -971,7 +983,7 @@ fn note(text: &str) -> PlanInfo {
 /// with each step.
 #[derive(Debug, Clone)]
 pub struct NeutralRun {
-    /// The run's history, for the evaluator.
+    /// The run's history, to be judged.
     pub history: History,
     /// One entry per step begun, in order.
     pub steps: Vec<StepOutcome>,
@@ -1004,7 +1016,7 @@ pub fn neutral_drive(
     }
 }
 
-/// [`neutral_drive`], keeping only the history: what the evaluator judges.
+/// [`neutral_drive`], keeping only the history: what is judged.
 pub fn neutral_run(
     scenario: &Arc<Scenario>,
     map: &Arc<LaneGraph>,
@@ -1037,69 +1049,11 @@ pub fn baseline_runs(scenario: &Arc<Scenario>, map: &Arc<LaneGraph>) -> Baseline
 #[cfg(test)]
 mod tests {
     use super::*;
-    use point_schedule_dsl::intent::{Intent, RoadContext, expand};
-    use point_sim::lane_graph::straight_road;
-    use point_sim::scenario::FORMAT_VERSION;
-    use point_sim::{
-        AgentKind, AgentPolicy, AgentSpec, AgentState, EgoSpec, EgoState, MapSpec, Recording,
-        VehicleParams,
-    };
+    use crate::dataset::test_scenes::{WIDTH, car, scenario};
+    use point_schedule_dsl::intent::Intent;
+    use point_schedule_dsl::label::{RoadContext, expand};
+    use point_sim::{AgentState, VehicleParams};
     use std::collections::BTreeMap;
-
-    const WIDTH: f64 = 3.5;
-
-    /// A car of 4.5 m × 1.8 m in lane `lane` (centre y = lane · 3.5 m),
-    /// box centre at `x`, driving at constant `v` for its whole log.
-    fn car(id: u32, lane: usize, x: f64, v: f64, duration: f64) -> AgentSpec {
-        let n = (duration / DT).round() as usize + 1;
-        AgentSpec {
-            id,
-            kind: AgentKind::Vehicle,
-            length: 4.5,
-            width: 1.8,
-            policy: AgentPolicy::LogThenIdm,
-            idm: None,
-            recording: Recording {
-                start_step: 0,
-                states: (0..n)
-                    .map(|k| AgentState {
-                        pose: Pose::new(x + v * k as f64 * DT, lane as f64 * WIDTH, 0.0),
-                        v,
-                    })
-                    .collect(),
-            },
-        }
-    }
-
-    /// A straight 3-lane road 3 km long with limit `limit`, the ego's rear
-    /// axle at x = 50 m in lane `lane` at speed `v`.
-    fn scenario(
-        limit: f64,
-        lane: usize,
-        v: f64,
-        agents: Vec<AgentSpec>,
-        pois: Vec<PointOfInterest>,
-        duration: f64,
-    ) -> (Arc<Scenario>, Arc<LaneGraph>) {
-        let map: MapSpec = straight_road(3, WIDTH, 3000.0, limit);
-        let s = Scenario {
-            version: FORMAT_VERSION,
-            name: "neutral-test".into(),
-            map: map.clone(),
-            ego: EgoSpec {
-                initial: EgoState::at(Pose::new(50.0, lane as f64 * WIDTH, 0.0), v),
-                vehicle: VehicleParams::default(),
-            },
-            agents,
-            expert: None,
-            route: vec![],
-            duration,
-            pois,
-            metadata: BTreeMap::new(),
-        };
-        s.validate().unwrap();
-        (Arc::new(s), Arc::new(LaneGraph::new(map).unwrap()))
-    }
 
     fn label(intents: &[IntentSpec], lane: usize) -> Vec<LabelStep> {
         let kinds: Vec<Intent> = intents.iter().map(|i| i.intent).collect();
@@ -1150,19 +1104,24 @@ mod tests {
 
     #[test]
     fn speed_profile_follows_the_human_idm() {
-        // Free road at 10 m/s towards 20: 1.5 · (1 − 0.5⁴) = 1.40625.
+        // Free road at 10 m/s towards 20: 0.5 · 10 = 5, capped at 1.5.
         let p = speed_profile(0.0, 0.0, 10.0, 20.0, &[], None, 40);
-        assert!((p[0].a - 1.40625).abs() < 1e-12);
+        assert!((p[0].a - 1.5).abs() < 1e-12);
         assert_eq!(p.len(), 41);
         assert!((p[40].t - HORIZON_S).abs() < 1e-9);
-        // 30 m/s towards 15: IDM says 1.5 · (1 − 16) = −22.5, limited to −1.5.
+        // 1 m/s short of the goal: 0.5 m/s², not IDM's
+        // 1.5 · (1 − (19/20)⁴) = 0.278 m/s².
+        let p = speed_profile(0.0, 0.0, 19.0, 20.0, &[], None, 40);
+        assert!((p[0].a - 0.5).abs() < 1e-12);
+        // 30 m/s towards 15: 0.5 · (−15) = −7.5, limited to −1.5.
         let p = speed_profile(0.0, 0.0, 30.0, 15.0, &[], None, 40);
         assert!((p[0].a + SLOW_DOWN_DECEL).abs() < 1e-12);
         assert!((p[40].v - (30.0 - 1.5 * 4.0)).abs() < 1e-9);
         // Behind a leader at 10 m/s, 22 m ahead, at 10 m/s:
-        // s* = 2 + 15 = 17, a = 1.5 · (1 − (10/20)⁴ − (17/22)²) = 0.4979...
+        // s* = 2 + 15 = 17, interaction 1.5 · (17/22)², so
+        // a = 1.5 − 1.5 · (17/22)² = 0.6043...
         let p = speed_profile(0.0, 0.0, 10.0, 20.0, &[(22.0, 10.0)], None, 40);
-        let expect = 1.5 * (1.0 - 0.0625 - (17.0f64 / 22.0).powi(2));
+        let expect = 1.5 - 1.5 * (17.0f64 / 22.0).powi(2);
         assert!((p[0].a - expect).abs() < 1e-12, "{}", p[0].a);
         // A stop point 25 m ahead at 10 m/s: 100/50 = 2 m/s² from the start,
         // and it ends at standstill just short of the point.
@@ -1258,7 +1217,9 @@ mod tests {
         assert!((7.5..9.0).contains(&onset), "braked at {onset} s");
         let last = h.observations.len() - 1;
         let front = centre(h, last).x + 0.5 * h.vehicle.length;
-        assert!((front - 250.0).abs() < 1.0, "front bumper at {front}");
+        // Within 1.5 m: the 0.2 s acceleration lag lets the car run on a
+        // little once braking starts.
+        assert!((front - 250.0).abs() < 1.5, "front bumper at {front}");
         // Stopped from then on.
         for k in step_at(h, o.ended_s.unwrap())..=last {
             assert!(

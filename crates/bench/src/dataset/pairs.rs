@@ -31,33 +31,42 @@
 //!    ([`super::situations`]);
 //! 6. the scenario is long enough for the nominal plan,
 //!    [`estimated_duration`] ≤ its duration (a quick lower bound);
-//! 7. the dry run ([`super::dry_run`]) carries out the whole label in the
-//!    recorded traffic: every lane change finds an acceptable gap in time
-//!    (also the later ones, and for `dense_target_lane` after waiting),
-//!    every speed-up completes, a named place is still ahead when the stop
-//!    begins, and the last behaviour completes before the end.
+//! 7. **closed loop** ([`super::admission`]): the method-neutral driver
+//!    realizes the label under the strict evaluator against the run's
+//!    reactive agents, which sets the pair's time budget, and neither log
+//!    replay nor IDM realizes it (the pair is not trivial).
 //!
 //! Each instruction gets [`PAIRS_PER_INSTRUCTION`] contexts in distinct
 //! scenarios (at least [`MIN_PAIRS_PER_INSTRUCTION`]). Instructions with the
-//! fewest eligible contexts choose first; each choice minimises a cost —
-//! 2 if the instruction already has a pair of that density, plus 1 if it
-//! already has one from that start lane, plus the number of pairs the context
-//! already has — then prefers the least used scenario, and finally a seeded
-//! random key.
+//! fewest contexts passing conditions 1–6 choose first; each choice
+//! minimises a cost — 2 if the instruction already has a pair of that
+//! density, plus 1 if it already has one from that start lane, plus the
+//! number of pairs the context already has — then prefers the least used
+//! scenario, and finally a seeded random key. The best-ranked context that
+//! the closed loop admits is chosen; at most [`MAX_ADMISSION_TRIES`]
+//! contexts are driven per instruction. The closed-loop runs are made in
+//! parallel, [`ADMISSION_BATCH`] ranked candidates at a time; the choice is
+//! the first admitted in rank order, so it does not depend on the thread
+//! count.
 
 use super::DatasetError;
-use super::dry_run::{dry_run, tasks_for};
+use super::admission::Verdict;
 use super::instructions::{Instruction, Intent, Need, Params};
 use super::situations::{Direction, ROOM_HEADROOM, StartFacts};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, HashMap};
 
 /// Seed of the pair builder's tie-breaking keys.
 pub const PAIR_SEED: u64 = 0x7061_6972_7331;
 /// Contexts each instruction is paired with.
-pub const PAIRS_PER_INSTRUCTION: usize = 3;
+pub const PAIRS_PER_INSTRUCTION: usize = 4;
+/// Most contexts driven in closed loop per instruction.
+pub const MAX_ADMISSION_TRIES: usize = 32;
+/// Ranked candidates driven in parallel at a time.
+pub const ADMISSION_BATCH: usize = 4;
 /// Fewest contexts an instruction may be paired with.
 pub const MIN_PAIRS_PER_INSTRUCTION: usize = 2;
 /// Margin between the start speed and a stated target speed to slow down
@@ -229,6 +238,21 @@ impl Pair {
         )
     }
 
+    /// What the evaluator reads of this pair.
+    pub fn evaluator_label(&self) -> crate::realization::PairLabel<'_> {
+        crate::realization::PairLabel {
+            intents: &self.intents,
+            target_speed_mps: self.params.target_speed_mps,
+            place: self.params.poi.as_deref(),
+            road: point_schedule_dsl::RoadContext {
+                lane_count: self.lane_count,
+                ego_lane: self.ego_lane,
+            },
+            overtake_agent: self.overtake_agent,
+            time_budget_s: self.time_budget_s,
+        }
+    }
+
     /// The label-free view of this pair.
     pub fn view(&self) -> PairView {
         PairView {
@@ -273,8 +297,9 @@ fn first_side(ins: &Instruction, behaviours: &[Behaviour]) -> Option<Direction> 
         })
 }
 
-/// The label of `ins` in context `ctx` if the pair may be formed (see the
-/// module documentation for the seven conditions).
+/// The label of `ins` in context `ctx` if the static conditions 1–6 of the
+/// module documentation hold (the closed loop, condition 7, is
+/// [`super::admission`]'s).
 pub fn eligible(ins: &Instruction, ctx: &StartFacts) -> Option<Vec<Behaviour>> {
     check(ins, ctx).ok()
 }
@@ -365,21 +390,29 @@ pub fn check(ins: &Instruction, ctx: &StartFacts) -> Result<Vec<Behaviour>, Stri
             estimated_duration(&behaviours)
         ));
     }
-    let tasks = tasks_for(ins, ctx).ok_or("the label rule does not allow it")?;
-    dry_run(&tasks, ctx).map_err(|e| format!("dry run: {e}"))?;
     Ok(behaviours)
 }
 
-/// Builds the pairs: see the module documentation for the rules. Pairs are
-/// sorted by instruction, scenario and lane and numbered `P0001`, ....
+/// The vehicle an overtake in `ins` passes: the start lane's leader.
+pub fn overtake_agent_for(ins: &Instruction, ctx: &StartFacts) -> Option<u32> {
+    ctx.leader
+        .filter(|_| ins.intents.contains(&Intent::Overtake))
+}
+
+/// Builds the pairs: see the module documentation for the rules. `admit`
+/// is the closed-loop condition 7 for an instruction and a context index
+/// ([`super::admission::admit`] in the dataset). Pairs are sorted by
+/// instruction, scenario and lane and numbered `P0001`, ....
 pub fn build_pairs(
     instructions: &[Instruction],
     contexts: &[Context],
+    admit: &(dyn Fn(&Instruction, usize) -> Verdict + Sync),
 ) -> Result<Pairing, DatasetError> {
     let mut rng = ChaCha8Rng::seed_from_u64(PAIR_SEED);
-    // Eligible contexts per instruction, with their labels and random keys.
+    // Contexts passing conditions 1–6 per instruction, with their labels
+    // and random keys.
     let mut options: Vec<Vec<(usize, Vec<Behaviour>, u64)>> = Vec::new();
-    let mut unpaired = Vec::new();
+    let mut static_reasons: Vec<BTreeMap<String, usize>> = Vec::new();
     for ins in instructions {
         let mut v = Vec::new();
         let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
@@ -387,18 +420,93 @@ pub fn build_pairs(
             let key: u64 = rng.random();
             match check(ins, &ctx.facts) {
                 Ok(b) => v.push((c, b, key)),
-                Err(why) => {
-                    // The reason without its numbers, to count alike ones.
-                    let kind: String = why.split(':').next().unwrap_or(&why).to_string();
-                    *reasons.entry(kind).or_default() += 1;
-                }
+                Err(why) => *reasons.entry(reason_kind(&why)).or_default() += 1,
             }
         }
-        let scenarios: BTreeSet<&str> = v
-            .iter()
-            .map(|(c, _, _)| contexts[*c].facts.scenario.as_str())
-            .collect();
-        if scenarios.len() < MIN_PAIRS_PER_INSTRUCTION {
+        options.push(v);
+        static_reasons.push(reasons);
+    }
+    let mut order: Vec<usize> = (0..instructions.len()).collect();
+    order.sort_by_key(|&i| (options[i].len(), i));
+    let mut ctx_use: HashMap<usize, usize> = HashMap::new();
+    let mut scen_use: HashMap<&str, usize> = HashMap::new();
+    let mut chosen: Vec<(usize, usize, Vec<Behaviour>, f64)> = Vec::new();
+    let mut unpaired = Vec::new();
+    for i in order {
+        let ins = &instructions[i];
+        let mut mine: Vec<(usize, Vec<Behaviour>, f64)> = Vec::new();
+        let mut verdicts: HashMap<usize, Verdict> = HashMap::new();
+        let mut closed_loop: BTreeMap<String, usize> = BTreeMap::new();
+        while mine.len() < PAIRS_PER_INSTRUCTION && verdicts.len() < MAX_ADMISSION_TRIES {
+            let mut ranked: Vec<&(usize, Vec<Behaviour>, u64)> = options[i]
+                .iter()
+                .filter(|(c, _, _)| {
+                    !matches!(verdicts.get(c), Some(Verdict::Rejected(_)))
+                        && !mine.iter().any(|(m, _, _)| {
+                            contexts[*m].facts.scenario == contexts[*c].facts.scenario
+                        })
+                })
+                .collect();
+            ranked.sort_by_key(|(c, _, key)| {
+                let ctx = &contexts[*c];
+                let same_density = mine
+                    .iter()
+                    .any(|(m, _, _)| contexts[*m].density == ctx.density);
+                let same_lane = mine
+                    .iter()
+                    .any(|(m, _, _)| contexts[*m].facts.lane == ctx.facts.lane);
+                let used = ctx_use.get(c).copied().unwrap_or(0);
+                (
+                    2 * usize::from(same_density) + usize::from(same_lane) + used,
+                    scen_use
+                        .get(ctx.facts.scenario.as_str())
+                        .copied()
+                        .unwrap_or(0),
+                    *key,
+                )
+            });
+            let room = MAX_ADMISSION_TRIES - verdicts.len();
+            let batch: Vec<usize> = ranked
+                .iter()
+                .take(ADMISSION_BATCH)
+                .map(|(c, _, _)| *c)
+                .filter(|c| !verdicts.contains_key(c))
+                .take(room)
+                .collect();
+            if ranked.is_empty() {
+                break;
+            }
+            let results: Vec<(usize, Verdict)> =
+                batch.par_iter().map(|&c| (c, admit(ins, c))).collect();
+            for (c, v) in results {
+                if let Verdict::Rejected(why) = &v {
+                    *closed_loop.entry(why.clone()).or_default() += 1;
+                }
+                verdicts.insert(c, v);
+            }
+            // The first admitted in rank order, once every better-ranked
+            // candidate has been driven and rejected.
+            let mut pick = None;
+            for (c, b, _) in &ranked {
+                match verdicts.get(c) {
+                    Some(Verdict::Admitted { time_budget_s, .. }) => {
+                        pick = Some((*c, b.clone(), *time_budget_s));
+                        break;
+                    }
+                    Some(Verdict::Rejected(_)) => continue,
+                    None => break,
+                }
+            }
+            if let Some(p) = pick {
+                mine.push(p);
+            }
+        }
+        if mine.len() < MIN_PAIRS_PER_INSTRUCTION {
+            let reasons = if closed_loop.is_empty() {
+                &static_reasons[i]
+            } else {
+                &closed_loop
+            };
             let common = reasons
                 .iter()
                 .max_by_key(|(k, n)| (**n, std::cmp::Reverse((*k).clone())))
@@ -408,56 +516,22 @@ pub fn build_pairs(
             unpaired.push(Unpaired {
                 instruction: ins.id.clone(),
                 reason: format!(
-                    "{} eligible scenario(s), {MIN_PAIRS_PER_INSTRUCTION} needed; most common failure: {common}",
-                    scenarios.len()
+                    "{} admitted scenario(s) of {} passing the static checks, {MIN_PAIRS_PER_INSTRUCTION} needed; most common failure: {common}",
+                    mine.len(),
+                    options[i].len(),
                 ),
             });
-            v.clear();
+            continue;
         }
-        options.push(v);
-    }
-    let mut order: Vec<usize> = (0..instructions.len()).collect();
-    order.sort_by_key(|&i| (options[i].len(), i));
-    let mut ctx_use: HashMap<usize, usize> = HashMap::new();
-    let mut scen_use: HashMap<&str, usize> = HashMap::new();
-    let mut chosen: Vec<(usize, usize, Vec<Behaviour>)> = Vec::new();
-    for i in order {
-        let mut mine: Vec<usize> = Vec::new();
-        for _ in 0..PAIRS_PER_INSTRUCTION {
-            let best = options[i]
-                .iter()
-                .filter(|(c, _, _)| {
-                    !mine
-                        .iter()
-                        .any(|&m| contexts[m].facts.scenario == contexts[*c].facts.scenario)
-                })
-                .min_by_key(|(c, _, key)| {
-                    let ctx = &contexts[*c];
-                    let same_density = mine.iter().any(|&m| contexts[m].density == ctx.density);
-                    let same_lane = mine
-                        .iter()
-                        .any(|&m| contexts[m].facts.lane == ctx.facts.lane);
-                    let used = ctx_use.get(c).copied().unwrap_or(0);
-                    (
-                        2 * usize::from(same_density) + usize::from(same_lane) + used,
-                        scen_use
-                            .get(ctx.facts.scenario.as_str())
-                            .copied()
-                            .unwrap_or(0),
-                        *key,
-                    )
-                });
-            let Some((c, b, _)) = best else {
-                break;
-            };
-            mine.push(*c);
-            *ctx_use.entry(*c).or_insert(0) += 1;
+        for (c, b, budget) in mine {
+            *ctx_use.entry(c).or_insert(0) += 1;
             *scen_use
-                .entry(contexts[*c].facts.scenario.as_str())
+                .entry(contexts[c].facts.scenario.as_str())
                 .or_insert(0) += 1;
-            chosen.push((i, *c, b.clone()));
+            chosen.push((i, c, b, budget));
         }
     }
+    unpaired.sort_by(|a, b| a.instruction.cmp(&b.instruction));
     chosen.sort_by(|a, b| {
         let (ca, cb) = (&contexts[a.1].facts, &contexts[b.1].facts);
         (a.0, &ca.scenario, ca.lane).cmp(&(b.0, &cb.scenario, cb.lane))
@@ -465,7 +539,7 @@ pub fn build_pairs(
     let pairs = chosen
         .into_iter()
         .enumerate()
-        .map(|(k, (i, c, behaviours))| {
+        .map(|(k, (i, c, behaviours, budget))| {
             let ins = &instructions[i];
             let ctx = &contexts[c];
             Pair {
@@ -484,15 +558,18 @@ pub fn build_pairs(
                     intent_class: intent_class(&ins.intents),
                     road: ctx.road.clone(),
                 },
-                overtake_agent: ctx
-                    .facts
-                    .leader
-                    .filter(|_| ins.intents.contains(&Intent::Overtake)),
-                time_budget_s: None,
+                overtake_agent: overtake_agent_for(ins, &ctx.facts),
+                time_budget_s: Some(budget),
             }
         })
         .collect();
     Ok(Pairing { pairs, unpaired })
+}
+
+/// A rejection reason without its numbers (the part before a colon), to
+/// count alike ones.
+fn reason_kind(why: &str) -> String {
+    why.split(':').next().unwrap_or(why).to_string()
 }
 
 /// Serializes pairs as JSON Lines (compact, `\n` after every line).

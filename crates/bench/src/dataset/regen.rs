@@ -8,10 +8,11 @@
 //! disk. Scenarios are generated in parallel; the result does not depend on
 //! the thread count.
 
+use super::admission::{self, Scene};
 use super::generator::{self, Recipe, density_tag, road_tag};
 use super::instructions::InstructionSplit;
 use super::instructions::load_instructions;
-use super::pairs::{Context, build_pairs, pairs_to_jsonl};
+use super::pairs::{Context, build_pairs, overtake_agent_for, pairs_to_jsonl};
 use super::splits::{Split, smoke_ids, split_text};
 use super::start::start_lanes;
 use super::{DatasetError, INSTRUCTIONS_FILE, PAIRS_FILE, SCENARIOS_DIR, SPLITS_DIR, situations};
@@ -79,12 +80,34 @@ pub fn contexts(scenarios: &[Scenario]) -> Result<Vec<Context>, DatasetError> {
     Ok(per.into_iter().flatten().collect())
 }
 
+/// The closed-loop scenes of `contexts` (one per context, in order).
+pub fn scenes(scenarios: &[Scenario], contexts: &[Context]) -> Result<Vec<Scene>, DatasetError> {
+    contexts
+        .par_iter()
+        .map(|c| {
+            let base = scenarios
+                .iter()
+                .find(|s| s.name == c.facts.scenario)
+                .ok_or_else(|| DatasetError::Generation {
+                    scenario: c.facts.scenario.clone(),
+                    seed: 0,
+                    message: "a context names a scenario that was not generated".into(),
+                })?;
+            Scene::new(base, c.facts.lane, c.facts.lane_count)
+        })
+        .collect()
+}
+
 /// Produces every generated file of `data_dir` in memory.
 pub fn generate_all(data_dir: &Path) -> Result<Generated, DatasetError> {
     let instructions = load_instructions(&data_dir.join(INSTRUCTIONS_FILE))?;
     let scenarios = generate_scenarios(&generator::recipes())?;
     let ctx = contexts(&scenarios)?;
-    let pairing = build_pairs(&instructions, &ctx)?;
+    let scenes = scenes(&scenarios, &ctx)?;
+    let admit = |ins: &super::instructions::Instruction, c: usize| {
+        admission::admit(&scenes[c], ins, overtake_agent_for(ins, &ctx[c].facts))
+    };
+    let pairing = build_pairs(&instructions, &ctx, &admit)?;
     let pairs = pairing.pairs;
     let ids = |split: Option<InstructionSplit>| -> Vec<String> {
         pairs

@@ -87,10 +87,10 @@ mod criteria;
 mod tests;
 
 use point_schedule_dsl::Behaviour;
-use point_schedule_dsl::intent::IntentSpec;
-use point_schedule_dsl::label::{LabelStep, Role};
+use point_schedule_dsl::intent::{Intent, IntentSpec};
+use point_schedule_dsl::label::{self, LabelError, LabelStep, RoadContext, Role};
 use point_sim::metrics::MetricReport;
-use point_sim::{History, LaneGraph, PointOfInterest, VehicleParams};
+use point_sim::{History, LaneGraph, PointOfInterest, Scenario, VehicleParams};
 use serde::{Deserialize, Serialize};
 
 /// Every tolerance of the evaluator, in one place. [`Default`] is the
@@ -539,4 +539,60 @@ pub fn evaluate(
         failure,
         time_to_realize: if realized { last } else { None },
     }
+}
+
+/// What the evaluator reads of a pair: its intents with their parameters,
+/// where the ego starts, the vehicle to overtake and the time budget. The
+/// dataset's pairs and the pair builder's candidates both give one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairLabel<'a> {
+    /// The labelled intents, in order.
+    pub intents: &'a [Intent],
+    /// The instruction's stated target speed (m/s), if any.
+    pub target_speed_mps: Option<f64>,
+    /// The named place, if any.
+    pub place: Option<&'a str>,
+    /// The road at the start: lanes across and the ego's start lane.
+    pub road: RoadContext,
+    /// The agent id of the vehicle to overtake, if any.
+    pub overtake_agent: Option<u32>,
+    /// The time budget (s), if any.
+    pub time_budget_s: Option<f64>,
+}
+
+/// The criteria of `label` in the instantiated `scenario`: the label
+/// rule's steps ([`label::expand`]) mapped by [`expectations`], with the
+/// context they are judged in. Fails when the intents have no label on
+/// this road.
+pub fn expected_for<'a>(
+    label: &PairLabel<'_>,
+    scenario: &'a Scenario,
+    map: &'a LaneGraph,
+) -> Result<(Vec<Expected>, EvalContext<'a>), LabelError> {
+    let steps = label::expand(label.intents, label.road)?;
+    let specs = IntentSpec::with_params(label.intents, label.target_speed_mps, label.place);
+    let ctx = EvalContext {
+        map,
+        vehicle: &scenario.ego.vehicle,
+        pois: &scenario.pois,
+        overtake_agent: label.overtake_agent,
+        start_lane: label.road.ego_lane,
+        time_budget: label.time_budget_s,
+        thresholds: Thresholds::default(),
+    };
+    Ok((expectations(&steps, &specs, &ctx), ctx))
+}
+
+/// Judges a finished run of `label` in `scenario`: its nuPlan metrics give
+/// the safety veto, then [`evaluate`].
+pub fn judge(
+    history: &History,
+    label: &PairLabel<'_>,
+    scenario: &Scenario,
+    map: &LaneGraph,
+) -> Result<Realization, LabelError> {
+    let (expected, ctx) = expected_for(label, scenario, map)?;
+    let metrics =
+        point_sim::metrics::evaluate(history, map, scenario.expert.as_deref(), &scenario.route);
+    Ok(evaluate(history, &ctx, &expected, Safety::of(&metrics)))
 }
