@@ -114,6 +114,12 @@ pub struct Aggregate {
     pub at_fault_rate: f64,
     /// Runs that ended with an error.
     pub errors: usize,
+    /// Fraction of runs in which the safety layer intervened at least once.
+    #[serde(default)]
+    pub intervened: f64,
+    /// Mean safety-layer interventions (ticks) per run.
+    #[serde(default)]
+    pub interventions: f64,
 }
 
 impl Aggregate {
@@ -143,6 +149,8 @@ impl Aggregate {
             llm_calls: mean(&|r| r.llm_usage.calls as f64),
             at_fault_rate: mean(&|r| (r.scores.no_at_fault_collisions < 1.0) as u8 as f64),
             errors: runs.iter().filter(|r| r.error.is_some()).count(),
+            intervened: mean(&|r| (r.trace.interventions > 0) as u8 as f64),
+            interventions: mean(&|r| r.trace.interventions as f64),
         }
     }
 }
@@ -492,7 +500,9 @@ pub fn table1(s: &Summary) -> String {
 }
 
 /// Table 2 (ablations) as Markdown: context on/off for intent recognition,
-/// and each single planner against scheduling for realization.
+/// each single planner against scheduling for realization, and, for every
+/// baseline run both ways, what the safety layer adds (`<name>` against
+/// `<name>+safety`).
 pub fn table2(s: &Summary) -> String {
     let mut out = String::new();
     out.push_str("| ablation | method | intent ↑ | REA ↑ | collision ↑ | score ↑ |\n|---|---|---|---|---|---|\n");
@@ -516,6 +526,35 @@ pub fn table2(s: &Summary) -> String {
             pct(a.collision),
             pct(a.score)
         );
+    }
+    let pairs: Vec<(&String, &Aggregate, &Aggregate)> = s
+        .methods
+        .iter()
+        .filter_map(|(m, with)| {
+            let base = m.replace("+safety", "");
+            (base != *m)
+                .then(|| s.methods.get_key_value(&base))
+                .flatten()
+                .map(|(k, without)| (k, without, with))
+        })
+        .collect();
+    if !pairs.is_empty() {
+        out.push_str("\n### What the safety layer adds to any planner\n\n");
+        out.push_str("| method | safety layer | collision ↑ | TTC ↑ | progress ↑ | score ↑ | runs with interventions | interventions per run |\n|---|---|---|---|---|---|---|---|\n");
+        for (m, without, with) in pairs {
+            for (layer, a) in [("without", without), ("with", with)] {
+                let _ = writeln!(
+                    out,
+                    "| {m} | {layer} | {} | {} | {} | {} | {} | {:.1} |",
+                    pct(a.collision),
+                    pct(a.ttc),
+                    pct(a.progress),
+                    pct(a.score),
+                    pct(a.intervened),
+                    a.interventions
+                );
+            }
+        }
     }
     out
 }
@@ -720,6 +759,32 @@ mod tests {
         r.steps = steps;
         r.timing.wall_ms = wall_ms;
         r
+    }
+
+    #[test]
+    fn the_safety_layer_block_pairs_each_baseline_with_its_safety_variant() {
+        let mut runs = Vec::new();
+        for (pair, collision, interventions) in [("P1", 0.0, 0), ("P2", 1.0, 0)] {
+            let mut r = run(pair, "idm", 100, 10.0);
+            r.scores.no_at_fault_collisions = collision;
+            r.trace.interventions = interventions;
+            runs.push(r);
+        }
+        for (pair, interventions) in [("P1", 12), ("P2", 0)] {
+            let mut r = run(pair, "idm+safety", 100, 10.0);
+            r.trace.interventions = interventions;
+            runs.push(r);
+        }
+        runs.push(run("P1", "log-replay", 100, 10.0));
+        let s = summarize(&runs, TimingBlock::default());
+        let t = table2(&s);
+        // IDM without the layer: one of two runs collides (50 %); with it,
+        // none does, and the layer acted in one run of two, 12 ticks.
+        assert!(t.contains("| idm | without | 50.0 |"), "{t}");
+        assert!(t.contains("| idm | with | 100.0 |"), "{t}");
+        assert!(t.contains("| 50.0 | 6.0 |"), "{t}");
+        // A baseline run only one way gets no rows.
+        assert!(!t.contains("| log-replay |"), "{t}");
     }
 
     #[test]

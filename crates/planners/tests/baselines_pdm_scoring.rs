@@ -2,7 +2,7 @@
 //! passes a car that sticks into the lane and wins; a free road goes to
 //! the centerline at full speed; offsets off a one-lane road are penalised
 //! by the drivable area; an unavoidable obstacle triggers the emergency
-//! stop.
+//! stop at low speed only.
 
 use point_planners::baselines::{PdmClosed, PdmConfig, PdmEvaluation};
 use point_planners::{EgoPlanner, PlanningInput};
@@ -147,20 +147,28 @@ fn offsets_off_a_one_lane_road_fail_the_drivable_area() {
 }
 
 #[test]
-fn an_unavoidable_obstacle_triggers_the_emergency_stop() {
-    // A stopped car centred in the lane 8 m ahead at 15 m/s: even at
-    // 8 m/s² the ego needs 14 m, and no 1 m offset clears a 2 m wide car.
+fn an_unavoidable_obstacle_triggers_the_emergency_stop_only_when_slow() {
+    // A stopped car centred in the lane 8 m ahead at 15 m/s: even at the
+    // proposals' 3 m/s² the ego needs 37.5 m, and no 1 m offset clears a
+    // 2 m wide car. Every proposal collides, but above 5 m/s
+    // tuplan_garage's emergency brake does not act: the best proposal is
+    // the plan.
     let map = LaneGraph::new(straight_road(3, 3.5, 500.0, 20.0)).unwrap();
     let (eval, plan) = evaluate(&map, 3.5, 15.0, vec![parked(8, front() + 8.0, 3.5)]);
-    assert!(eval.emergency);
+    assert!(!eval.emergency);
     assert!(eval.proposals.iter().all(|p| p.score.no_collision == 0.0));
     let best = &eval.proposals[eval.best];
     assert_eq!(best.score.collided_track, Some(8));
     assert!(best.score.collision_time.unwrap() <= 2.0);
-    // The emergency plan brakes at 8 m/s² in lane.
+    assert!(!plan.info.note.unwrap().contains("emergency"));
+    // At 4.5 m/s, 1.5 m short of it: the stop needs 4.5² / 6 = 3.4 m at
+    // 3 m/s², so it collides within 2 s and the emergency brake acts, at
+    // min(1/s × 4.5 m/s, 4.05) = 4.05 m/s², in lane.
+    let (eval, plan) = evaluate(&map, 3.5, 4.5, vec![parked(8, front() + 1.5, 3.5)]);
+    assert!(eval.emergency);
     assert!(plan.info.note.unwrap().contains("emergency"));
     let p = &plan.trajectory.points;
-    assert!((p[10].v - 7.0).abs() < 1e-9, "{}", p[10].v);
+    assert!((p[10].v - (4.5 - 4.05)).abs() < 1e-9, "{}", p[10].v);
     assert!(p.iter().all(|q| (q.pose.y - 3.5).abs() < 1e-9));
 }
 

@@ -11,24 +11,45 @@
 //!    3 m/s², exponent 10) whose leader is the nearest agent ahead,
 //!    forecast at constant velocity, whose lateral extent overlaps the
 //!    ego's corridor on that proposal where the ego would pass it.
+//!    The proposal IDM's output is clipped to [−3, 1.5] m/s² and its gap
+//!    floored at 1 m, as tuplan_garage's batch IDM does (not the
+//!    simulator's physical [−8, 1.5] and 0.01 m).
 //! 2. **Simulation.** Each proposal is tracked 4 s ahead with our
 //!    [`LqrTracker`] driving a [`KinematicBicycle`] (ego only; agents move
-//!    at constant velocity).
+//!    at constant velocity). Agents are observed within 50 m of the ego
+//!    ([`PdmConfig::observation_radius`]); a track the ego has already
+//!    touched is left out from then on, as tuplan_garage does.
 //! 3. **Scoring**, as tuplan_garage's PDM scorer on the simulated states:
 //!    the product of the multiplicative penalties — at-fault collision (0,
-//!    or 0.5 for static objects), drivable area (0 if a box corner leaves
-//!    the lanes and drivable areas), driving direction (0.5 or 0 for more
-//!    than 2 or 6 m driven backwards along the lane within 1 s) — times the
-//!    weighted average of progress (weight 5, along-lane progress over the
-//!    best progress among proposals without penalties), TTC (5; 0 if the
-//!    ego, projected at constant velocity 0.3, 0.6 or 0.9 s ahead, would
-//!    hit an agent ahead) and comfort (2; nuPlan's bounds on longitudinal
-//!    and lateral acceleration, jerk, yaw rate and yaw acceleration). The
-//!    speed-limit term of the original is left out: no proposal exceeds
-//!    the limit.
+//!    or 0.5 for static objects), classified by nuPlan's collision types
+//!    (the simulator's metric, [`collision_type`]), drivable area (0 if a
+//!    box corner leaves the lanes and drivable areas), driving direction
+//!    (0.5 or 0 for more than 2 or 6 m driven backwards along the lane
+//!    within 1 s) — times the weighted average of progress (weight 5,
+//!    along-lane progress over the best progress among proposals without
+//!    penalties), TTC (5; 0 if the ego, projected at constant velocity 0,
+//!    0.3, 0.6 or 0.9 s ahead, would touch a track that nuPlan's TTC metric
+//!    counts: ahead within 30°, or not behind while the ego is across lanes
+//!    or in an intersection, [`is_relevant`]) and comfort (2; nuPlan's
+//!    comfort metric on the simulated states, Savitzky–Golay smoothed, with
+//!    lateral acceleration 0, [`nuplan_signals_of`]). Like the original it
+//!    has no speed-limit term.
 //! 4. The best proposal's reference trajectory is the plan (ties go to the
-//!    earlier proposal, so the centerline wins a tie), unless it predicts
-//!    an at-fault collision within 2 s: then an in-lane emergency stop.
+//!    earlier proposal, so the centerline wins a tie), unless the ego is at
+//!    most 5 m/s fast and the best predicts an at-fault collision within
+//!    2 s: then tuplan_garage's emergency brake, an in-lane stop whose
+//!    deceleration follows a proportional law on the speed,
+//!    [`PdmConfig::emergency_gain`] × v, capped at 4.05 m/s² (nuPlan's
+//!    comfort bound).
+//!
+//! **Deliberate differences** from tuplan_garage: agents are forecast at
+//! 0.1 s (tuplan_garage: 0.2 s), the path is rebuilt each tick from the
+//! current lane and its successors (tuplan_garage fixes a route by
+//! Dijkstra at the start and treats the path's end as a stopped leader),
+//! the output trajectory is the 4 s proposal (tuplan_garage: 8 s), and
+//! driving direction is scored by backward travel (tuplan_garage: distance
+//! driven off the route lanes). Our scenarios have no route graph to
+//! search, so the first two would change nothing on them.
 //!
 //! # Score modifiers (Diffusion-ES-style reward shaping)
 //!
@@ -71,17 +92,23 @@
 use super::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
 use crate::command::PlannerStatus;
 use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
-use crate::safety::{ego_at_fault, emergency_trajectory, forecast_box};
+use crate::safety::{emergency_trajectory, forecast_box};
 use point_controller::{LqrConfig, LqrTracker};
 use point_sim::idm::IdmParams;
+use point_sim::metrics::comfort::{ComfortDefinition, nuplan_signals_of, report_of};
+use point_sim::metrics::lane_occupancy::{box_in_one_lane, in_intersection};
+use point_sim::metrics::no_ego_at_fault_collisions::collision_type;
+use point_sim::metrics::time_to_collision::{EGO_STOPPED_SPEED as TTC_STOPPED_SPEED, is_relevant};
 use point_sim::{
     AgentKind, DT, EgoState, KinematicBicycle, LaneGraph, LaneId, OrientedBox, Pose, Trajectory,
     Vec2,
 };
 use serde::{Deserialize, Serialize};
 
-/// Configuration of [`PdmClosed`].
+/// Configuration of [`PdmClosed`]. Fields missing from a serialized
+/// configuration take their defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PdmConfig {
     /// Lateral offsets from the centerline (m, left positive), in tie-break
     /// order. Default `[0, -1, 1]`.
@@ -102,42 +129,40 @@ pub struct PdmConfig {
     pub ttc_weight: f64,
     /// Weight of comfort. Default 2.
     pub comfort_weight: f64,
-    /// Look-ahead times of the TTC check (s). Default `[0.3, 0.6, 0.9]`
-    /// (nuPlan's TTC bound is 0.95 s).
+    /// Look-ahead times of the TTC check (s). Default `[0, 0.3, 0.6, 0.9]`
+    /// (tuplan_garage's; nuPlan's TTC bound is 0.95 s).
     pub ttc_probes: Vec<f64>,
     /// Emergency stop when the best proposal collides within this (s).
     /// Default 2.0.
     pub emergency_time: f64,
-    /// Deceleration of the emergency stop (m/s²). Default 8.0.
+    /// The emergency stop is only considered at or below this ego speed
+    /// (m/s). Default 5.0.
+    pub emergency_max_speed: f64,
+    /// Gain of the emergency stop's proportional law (1/s): the
+    /// deceleration is `emergency_gain · v`, at most `emergency_decel`.
+    /// Default 1.0.
+    pub emergency_gain: f64,
+    /// Largest deceleration of the emergency stop (m/s²). Default 4.05.
     pub emergency_decel: f64,
+    /// Largest deceleration of a proposal's IDM (m/s², positive). Default 3.
+    pub proposal_max_decel: f64,
+    /// Smallest gap the proposal IDM divides by (m). Default 1.
+    pub gap_floor: f64,
+    /// Agents farther than this from the ego are not observed (m).
+    /// Default 50.
+    pub observation_radius: f64,
     /// Weight of the preferred-lane term when [`ScoreModifiers`] set a
     /// preferred lane. Default 5.
-    #[serde(default = "default_modifier_weight")]
     pub lane_weight: f64,
     /// Weight of the yield term when [`ScoreModifiers`] name a vehicle to
     /// yield to. Default 5.
-    #[serde(default = "default_modifier_weight")]
     pub yield_weight: f64,
     /// Travel time over which a preferred-lane proposal reaches the target
     /// lane (s); at least 8 m. Default 4.0.
-    #[serde(default = "default_lane_change_time")]
     pub lane_change_time: f64,
     /// Time headway the ego must leave ahead of a vehicle it yields to (s).
     /// Default 2.0.
-    #[serde(default = "default_yield_headway")]
     pub yield_headway: f64,
-}
-
-fn default_modifier_weight() -> f64 {
-    5.0
-}
-
-fn default_lane_change_time() -> f64 {
-    4.0
-}
-
-fn default_yield_headway() -> f64 {
-    2.0
 }
 
 /// Modifications of the proposals and the scorer (the maths is in the
@@ -185,25 +210,20 @@ impl Default for PdmConfig {
             progress_weight: 5.0,
             ttc_weight: 5.0,
             comfort_weight: 2.0,
-            ttc_probes: vec![0.3, 0.6, 0.9],
+            ttc_probes: vec![0.0, 0.3, 0.6, 0.9],
             emergency_time: 2.0,
-            emergency_decel: 8.0,
-            lane_weight: default_modifier_weight(),
-            yield_weight: default_modifier_weight(),
-            lane_change_time: default_lane_change_time(),
-            yield_headway: default_yield_headway(),
+            emergency_max_speed: 5.0,
+            emergency_gain: 1.0,
+            emergency_decel: 4.05,
+            proposal_max_decel: 3.0,
+            gap_floor: 1.0,
+            observation_radius: 50.0,
+            lane_weight: 5.0,
+            yield_weight: 5.0,
+            lane_change_time: 4.0,
+            yield_headway: 2.0,
         }
     }
-}
-
-/// nuPlan's comfort bounds.
-mod comfort {
-    pub const MAX_LON_ACCEL: f64 = 2.40;
-    pub const MIN_LON_ACCEL: f64 = -4.05;
-    pub const MAX_LAT_ACCEL: f64 = 4.89;
-    pub const MAX_LON_JERK: f64 = 4.13;
-    pub const MAX_YAW_RATE: f64 = 0.95;
-    pub const MAX_YAW_ACCEL: f64 = 1.93;
 }
 
 /// The sub-scores of one proposal.
@@ -255,8 +275,8 @@ pub struct PdmEvaluation {
     pub proposals: Vec<Proposal>,
     /// Index of the best.
     pub best: usize,
-    /// Whether the best predicts an at-fault collision within the
-    /// emergency time, so the planner brakes instead.
+    /// Whether the ego is slow enough and the best predicts an at-fault
+    /// collision within the emergency time, so the planner brakes instead.
     pub emergency: bool,
 }
 
@@ -273,6 +293,8 @@ struct Near {
     vd: f64,
     half_len: f64,
     half_width: f64,
+    /// Its speed (m/s).
+    speed: f64,
 }
 
 /// What the [`ScoreModifiers`] amount to on this call's path.
@@ -294,6 +316,8 @@ pub struct PdmClosed {
     config: PdmConfig,
     tracker: LqrTracker,
     modifiers: ScoreModifiers,
+    /// Tracks the ego has touched: no longer observed.
+    collided: Vec<u32>,
 }
 
 impl PdmClosed {
@@ -303,6 +327,7 @@ impl PdmClosed {
             config,
             tracker: LqrTracker::new(LqrConfig::nuplan()),
             modifiers: ScoreModifiers::default(),
+            collided: Vec::new(),
         }
     }
 
@@ -351,11 +376,11 @@ impl PdmClosed {
         let path = LanePath::for_ego(input, v_max * cfg.horizon + 60.0)?;
         let f = path.project(&ego.pose);
         let ego_pos = ego.pose.position();
-        let reach = (v_max + 40.0) * (n_boxes as f64 * DT) + veh.length;
         let near: Vec<Near> = obs
             .agents
             .iter()
-            .filter(|a| (a.pose.position() - ego_pos).norm() < reach + a.length)
+            .filter(|a| !self.collided.contains(&a.id))
+            .filter(|a| (a.pose.position() - ego_pos).norm() <= cfg.observation_radius)
             .map(|a| {
                 let fa = path.project(&a.pose);
                 Near {
@@ -370,6 +395,7 @@ impl PdmClosed {
                     vd: a.v * fa.heading_error.sin(),
                     half_len: a.length / 2.0,
                     half_width: a.width / 2.0,
+                    speed: a.v,
                 }
             })
             .collect();
@@ -457,10 +483,11 @@ impl PdmClosed {
                 best = i;
             }
         }
-        let emergency = proposals[best]
-            .score
-            .collision_time
-            .is_some_and(|t| t <= cfg.emergency_time);
+        let emergency = ego.v <= cfg.emergency_max_speed
+            && proposals[best]
+                .score
+                .collision_time
+                .is_some_and(|t| t <= cfg.emergency_time);
         Some(PdmEvaluation {
             proposals,
             best,
@@ -573,12 +600,17 @@ impl PdmClosed {
                         .then(|| (sa - a.half_len - centre - veh.length / 2.0, a.vs))
                 })
                 .chain(stop)
-                .min_by(|x, y| x.0.total_cmp(&y.0));
+                .min_by(|x, y| x.0.total_cmp(&y.0))
+                .map(|(gap, vl)| (gap.max(self.config.gap_floor), vl));
             let mut target = fraction * path.speed_limit_at(s);
             if let Some(cap) = resolved.cap {
                 target = target.min(cap);
             }
-            let a = self.config.idm.accel(v, target, leader);
+            let a = self
+                .config
+                .idm
+                .accel(v, target, leader)
+                .max(-self.config.proposal_max_decel);
             out.push(ProfilePoint {
                 t: t0 + tau,
                 s,
@@ -609,17 +641,20 @@ impl PdmClosed {
         let mut collided_track = None;
         let mut drivable = 1.0;
         let mut ttc = 1.0;
-        // Each track counts once, classified at its first contact.
+        // Each track counts once, classified at its first contact, and is
+        // left out of the TTC from then on.
         let mut touched = vec![false; near.len()];
         for (k, st) in states.iter().enumerate() {
             let ego_box = st.bounding_box(veh);
+            let one_lane = box_in_one_lane(map, &ego_box);
             if k > 0 {
                 for (i, a) in near.iter().enumerate() {
                     if touched[i] || !ego_box.intersects(&a.boxes[k]) {
                         continue;
                     }
                     touched[i] = true;
-                    if ego_at_fault(&ego_box, st.v, &a.boxes[k]) {
+                    let kind = collision_type(st, &ego_box, a.kind, a.speed, &a.boxes[k]);
+                    if kind.at_fault(one_lane) {
                         let m = if a.kind == AgentKind::StaticObject {
                             0.5
                         } else {
@@ -636,16 +671,22 @@ impl PdmClosed {
             if drivable > 0.0 && k > 0 && !ego_box.corners().iter().all(|c| map.is_drivable(*c)) {
                 drivable = 0.0;
             }
-            if ttc > 0.0 && st.v > 0.05 {
+            if ttc > 0.0 && st.v > TTC_STOPPED_SPEED {
+                let lateral_too = !one_lane || in_intersection(map, st.pose.position());
                 'probe: for &j in probe_steps {
                     let ahead = OrientedBox::new(
                         ego_box.center.advanced(st.v * j as f64 * DT),
                         ego_box.length,
                         ego_box.width,
                     );
-                    for a in near {
+                    for (i, a) in near.iter().enumerate() {
+                        if touched[i] {
+                            continue;
+                        }
                         let other = &a.boxes[(k + j).min(a.boxes.len() - 1)];
-                        if ahead.intersects(other) && ego_at_fault(&ahead, st.v, other) {
+                        if is_relevant(&st.pose, a.boxes[k].center.position(), lateral_too)
+                            && ahead.intersects(other)
+                        {
                             ttc = 0.0;
                             break 'probe;
                         }
@@ -683,7 +724,11 @@ impl PdmClosed {
             progress_m,
             progress: 0.0,
             ttc,
-            comfort: comfort_score(states, veh.wheelbase),
+            comfort: report_of(
+                &nuplan_signals_of(states, veh, DT),
+                ComfortDefinition::NuPlan,
+            )
+            .score,
             lane: 1.0,
             yielding: 1.0,
             total: 0.0,
@@ -712,28 +757,6 @@ impl Default for PdmClosed {
     }
 }
 
-/// 1 when the simulated states stay within nuPlan's comfort bounds, else 0.
-/// Jerk and yaw acceleration are central differences over ±0.2 s.
-fn comfort_score(states: &[EgoState], wheelbase: f64) -> f64 {
-    let yaw_rate: Vec<f64> = states
-        .iter()
-        .map(|s| s.v * s.steer.tan() / wheelbase)
-        .collect();
-    let ok_point = states.iter().zip(&yaw_rate).all(|(s, &w)| {
-        s.a <= comfort::MAX_LON_ACCEL
-            && s.a >= comfort::MIN_LON_ACCEL
-            && (s.v * w).abs() <= comfort::MAX_LAT_ACCEL
-            && w.abs() <= comfort::MAX_YAW_RATE
-    });
-    let h = 2;
-    let ok_rates = (h..states.len().saturating_sub(h)).all(|k| {
-        let jerk = (states[k + h].a - states[k - h].a) / (2.0 * h as f64 * DT);
-        let yaw_acc = (yaw_rate[k + h] - yaw_rate[k - h]) / (2.0 * h as f64 * DT);
-        jerk.abs() <= comfort::MAX_LON_JERK && yaw_acc.abs() <= comfort::MAX_YAW_ACCEL
-    });
-    if ok_point && ok_rates { 1.0 } else { 0.0 }
-}
-
 impl EgoPlanner for PdmClosed {
     fn name(&self) -> String {
         "pdm_closed".into()
@@ -741,6 +764,13 @@ impl EgoPlanner for PdmClosed {
 
     fn plan(&mut self, input: &PlanningInput<'_>) -> Plan {
         let horizon = self.config.horizon.max(4.0);
+        // Tracks the ego touches now are no longer observed.
+        let ego_box = input.observation.ego.bounding_box(input.vehicle);
+        for a in &input.observation.agents {
+            if !self.collided.contains(&a.id) && ego_box.intersects(&a.bounding_box()) {
+                self.collided.push(a.id);
+            }
+        }
         let Some(mut eval) = self.evaluate(input) else {
             return Plan {
                 trajectory: emergency_trajectory(input, 3.0, horizon),
@@ -761,7 +791,12 @@ impl EgoPlanner for PdmClosed {
         );
         if eval.emergency {
             return Plan {
-                trajectory: emergency_trajectory(input, self.config.emergency_decel, horizon),
+                trajectory: emergency_trajectory(
+                    input,
+                    (self.config.emergency_gain * input.observation.ego.v)
+                        .clamp(0.1, self.config.emergency_decel),
+                    horizon,
+                ),
                 status: PlannerStatus::Running,
                 info: PlanInfo {
                     note: Some(format!(
@@ -854,6 +889,134 @@ mod tests {
         let tracker = LqrTracker::new(LqrConfig::nuplan());
         closed_loop::run(&mut sim, &mut pdm, None, &tracker);
         sim.into_history()
+    }
+
+    /// A car of 4.8 m × 2.0 m in lane 0 whose rear bumper is `gap` ahead of
+    /// the ego's front bumper (ego rear axle at x = 100), at speed `v`.
+    fn car_ahead(id: u32, gap: f64, v: f64) -> TrackedAgent {
+        let front = 100.0 + VEH.rear_axle_to_center + VEH.length / 2.0;
+        TrackedAgent {
+            id,
+            kind: AgentKind::Vehicle,
+            pose: Pose::new(front + gap + 2.4, 0.0, 0.0),
+            v,
+            length: 4.8,
+            width: 2.0,
+        }
+    }
+
+    #[test]
+    fn proposal_idm_is_clipped_at_3_m_s2_and_its_gap_floored_at_1_m() {
+        let pdm = PdmClosed::default();
+        // 10 m/s behind a stopped car 20 m ahead: IDM's s* = 1 + 10 · 1.5 +
+        // 10 · 10 / (2 √(1.5 · 3)) = 39.57 m, so a = 1.5 (1 − (10/20)¹⁰ −
+        // (39.57/20)²) = −4.37 m/s²; PDM clips it to −3 (the simulator's
+        // IDM would give −4.37).
+        let e = evaluate(&pdm, 2, 0.0, 10.0, vec![car_ahead(1, 20.0, 0.0)]);
+        for p in e.proposals.iter().filter(|p| p.offset == 0.0) {
+            assert_eq!(p.trajectory.points[0].a, -3.0, "{}", p.speed_fraction);
+        }
+        // At a standstill 0.5 m behind a stopped car: s* = 1 m; with the gap
+        // floored at 1 m, a = 1.5 (1 − 0 − (1/1)²) = 0, not
+        // 1.5 (1 − (1/0.5)²) = −4.5.
+        let e = evaluate(&pdm, 2, 0.0, 0.0, vec![car_ahead(1, 0.5, 0.0)]);
+        for p in e.proposals.iter().filter(|p| p.offset == 0.0) {
+            assert_eq!(p.trajectory.points[0].a, 0.0, "{}", p.speed_fraction);
+        }
+    }
+
+    #[test]
+    fn the_emergency_brake_acts_only_at_or_below_5_m_s() {
+        let pdm = PdmClosed::default();
+        // 4 m/s, a stopped car 2 m ahead: even at −3 m/s² the ego needs
+        // 4² / 6 = 2.7 m, so every proposal hits it within 2 s: emergency.
+        let slow = evaluate(&pdm, 2, 0.0, 4.0, vec![car_ahead(1, 2.0, 0.0)]);
+        let best = &slow.proposals[slow.best].score;
+        assert!(best.collision_time.is_some_and(|t| t <= 2.0), "{best:?}");
+        assert_eq!(best.no_collision, 0.0);
+        assert!(slow.emergency);
+        // 10 m/s, a stopped car 5 m ahead: a collision within 2 s too, but
+        // above 5 m/s tuplan_garage's emergency brake does not act.
+        let fast = evaluate(&pdm, 2, 0.0, 10.0, vec![car_ahead(1, 5.0, 0.0)]);
+        let best = &fast.proposals[fast.best].score;
+        assert!(best.collision_time.is_some_and(|t| t <= 2.0), "{best:?}");
+        assert!(!fast.emergency);
+    }
+
+    #[test]
+    fn ttc_counts_a_track_ahead_but_not_one_behind() {
+        let pdm = PdmClosed::default();
+        // A stopped car 8 m ahead at 10 m/s: the ego projected 0.9 s ahead
+        // (9 m) touches it, so every proposal's TTC term is 0.
+        let e = evaluate(&pdm, 2, 0.0, 10.0, vec![car_ahead(1, 8.0, 0.0)]);
+        assert!(e.proposals.iter().all(|p| p.score.ttc == 0.0));
+        // A faster car 1 m behind the ego's rear bumper: behind (beyond
+        // 150°), so it counts neither for the TTC nor as an at-fault
+        // collision when it runs into the ego.
+        let rear = 100.0 - (VEH.length / 2.0 - VEH.rear_axle_to_center);
+        let follower = TrackedAgent {
+            id: 2,
+            kind: AgentKind::Vehicle,
+            pose: Pose::new(rear - 1.0 - 2.4, 0.0, 0.0),
+            v: 16.0,
+            length: 4.8,
+            width: 2.0,
+        };
+        let e = evaluate(&pdm, 2, 0.0, 10.0, vec![follower]);
+        let centre = e.proposals.iter().find(|p| p.offset == 0.0).unwrap();
+        assert_eq!(centre.score.ttc, 1.0);
+        assert_eq!(centre.score.no_collision, 1.0);
+    }
+
+    #[test]
+    fn progress_is_normalised_by_the_best_unpenalised_proposal() {
+        let pdm = PdmClosed::default();
+        // An empty road at 10 m/s, limit 20: the 1.0 × limit proposals
+        // accelerate at about 1.5 m/s² and drive ~52 m in 4 s; the 0.2 ×
+        // limit ones brake at 3 m/s² to 4 m/s (14 m in 2 s) and go on at
+        // 4 m/s (8 m): ~22 m, about 0.42 of the best.
+        let e = evaluate(&pdm, 2, 0.0, 10.0, vec![]);
+        let max = e
+            .proposals
+            .iter()
+            .map(|p| p.score.progress_m)
+            .fold(0.0, f64::max);
+        assert!((45.0..58.0).contains(&max), "{max}");
+        for p in &e.proposals {
+            assert!((p.score.progress - p.score.progress_m / max).abs() < 1e-12);
+        }
+        let slow = e
+            .proposals
+            .iter()
+            .find(|p| p.offset == 0.0 && p.speed_fraction == 0.2)
+            .unwrap();
+        assert!(
+            (0.3..0.55).contains(&slow.score.progress),
+            "{:?}",
+            slow.score
+        );
+        let best = &e.proposals[e.best];
+        assert_eq!((best.offset, best.speed_fraction), (0.0, 1.0));
+    }
+
+    #[test]
+    fn comfort_is_nuplans_smoothed_metric_on_the_simulated_states() {
+        let pdm = PdmClosed::default();
+        // Cruising at the limit on an empty road is comfortable; braking
+        // from 20 m/s at the 3 m/s² clip towards 4 m/s starts with a jerk
+        // the tracker takes up within about half a second (3 / 0.5 =
+        // 6 m/s³ > 4.13).
+        let e = evaluate(&pdm, 2, 0.0, LIMIT, vec![]);
+        let at = |f: f64| {
+            e.proposals
+                .iter()
+                .find(|p| p.offset == 0.0 && p.speed_fraction == f)
+                .unwrap()
+                .score
+                .comfort
+        };
+        assert_eq!(at(1.0), 1.0);
+        assert_eq!(at(0.2), 0.0);
     }
 
     #[test]

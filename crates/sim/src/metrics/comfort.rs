@@ -54,6 +54,7 @@
 //! fails it). No rounding.
 
 use super::savgol::{savgol, unwrap_angles};
+use crate::ego::{EgoState, VehicleParams};
 use crate::simulation::History;
 use serde::{Deserialize, Serialize};
 
@@ -173,25 +174,24 @@ fn round_nuplan(v: Vec<f64>) -> Vec<f64> {
 }
 
 /// The unwrapped rear-axle headings.
-fn headings(history: &History) -> Vec<f64> {
-    unwrap_angles(
-        &history
-            .observations
-            .iter()
-            .map(|o| o.ego.pose.heading)
-            .collect::<Vec<_>>(),
-    )
+fn headings(states: &[EgoState]) -> Vec<f64> {
+    unwrap_angles(&states.iter().map(|e| e.pose.heading).collect::<Vec<_>>())
+}
+
+fn ego_states(history: &History) -> Vec<EgoState> {
+    history.observations.iter().map(|o| o.ego).collect()
 }
 
 fn nuplan_signals(history: &History, dt: f64) -> ComfortSignals {
-    let params = &history.vehicle;
+    nuplan_signals_of(&ego_states(history), &history.vehicle, dt)
+}
+
+/// nuPlan's comfort signals ([`ComfortDefinition::NuPlan`]) of a sequence
+/// of ego states `dt` apart: what the metric reads of a history, and what
+/// PDM-Closed's scorer reads of a simulated proposal.
+pub fn nuplan_signals_of(states: &[EgoState], params: &VehicleParams, dt: f64) -> ComfortSignals {
     let r = params.rear_axle_to_center;
-    // The recorded angular velocity and its backward difference.
-    let omega: Vec<f64> = history
-        .observations
-        .iter()
-        .map(|o| o.ego.yaw_rate(params))
-        .collect();
+    let omega: Vec<f64> = states.iter().map(|e| e.yaw_rate(params)).collect();
     let alpha: Vec<f64> = (0..omega.len())
         .map(|k| {
             if k == 0 || dt <= 0.0 {
@@ -202,18 +202,15 @@ fn nuplan_signals(history: &History, dt: f64) -> ComfortSignals {
         })
         .collect();
     let (mut ax, mut mag) = (Vec::new(), Vec::new());
-    for (k, o) in history.observations.iter().enumerate() {
-        // `get_acceleration_shifted` of the rear-axle acceleration (a, 0)
-        // by the displacement (r, 0): both terms land on x, none on y.
-        ax.push(o.ego.a + r * omega[k] * omega[k] + r * alpha[k]);
-        // `DynamicCarState.acceleration`: the rear-axle norm.
-        mag.push(o.ego.a.abs());
+    for (k, e) in states.iter().enumerate() {
+        ax.push(e.a + r * omega[k] * omega[k] + r * alpha[k]);
+        mag.push(e.a.abs());
     }
     let ay = vec![0.0; ax.len()];
     let lon_accel = round_nuplan(savgol(&ax, 8, 2, 0, dt));
     let lat_accel = round_nuplan(savgol(&ay, 8, 2, 0, dt));
     let mag = round_nuplan(savgol(&mag, 8, 2, 0, dt));
-    let h = headings(history);
+    let h = headings(states);
     ComfortSignals {
         lon_jerk: round_nuplan(savgol(&lon_accel, 15, 2, 1, dt)),
         jerk: round_nuplan(savgol(&mag, 15, 2, 1, dt)),
@@ -226,7 +223,7 @@ fn nuplan_signals(history: &History, dt: f64) -> ComfortSignals {
 
 fn felt_signals(history: &History, dt: f64) -> ComfortSignals {
     let r = history.vehicle.rear_axle_to_center;
-    let h = headings(history);
+    let h = headings(&ego_states(history));
     let yaw_rate = savgol(&h, 5, 2, 1, dt);
     let yaw_accel = savgol(&h, 5, 3, 2, dt);
     let (mut ax, mut ay) = (Vec::new(), Vec::new());
@@ -266,7 +263,11 @@ pub fn ego_is_comfortable_as(
     dt: f64,
     definition: ComfortDefinition,
 ) -> ComfortReport {
-    let s = comfort_signals(history, dt, definition);
+    report_of(&comfort_signals(history, dt, definition), definition)
+}
+
+/// The comfort verdict on `s`: every signal within nuPlan's bounds.
+pub fn report_of(s: &ComfortSignals, definition: ComfortDefinition) -> ComfortReport {
     let (min_lon_accel, max_lon_accel) = if s.lon_accel.is_empty() {
         (0.0, 0.0)
     } else {

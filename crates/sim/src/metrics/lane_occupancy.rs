@@ -14,7 +14,7 @@
 //! step while it still contains the centre, else one of its successors that
 //! does, else the best lane at the centre ([`LaneGraph::lane_at`]).
 
-use crate::geometry::Vec2;
+use crate::geometry::{OrientedBox, Vec2};
 use crate::lane_graph::{LaneGraph, LaneId, LaneKind};
 use crate::simulation::History;
 
@@ -53,10 +53,7 @@ impl LaneOccupancy {
             let center = bbox.center;
             let driven_lane = driven_lane(map, prev, &center);
             prev = driven_lane.or(prev);
-            let in_intersection = map
-                .lanes_at(obs.ego.pose.position())
-                .iter()
-                .any(|h| map.lane(h.lane).kind == LaneKind::Connector);
+            let in_intersection = in_intersection(map, obs.ego.pose.position());
             steps.push(StepOccupancy {
                 in_one_lane: in_one_lane(map, &corner_lanes),
                 corner_lanes,
@@ -72,6 +69,21 @@ impl LaneOccupancy {
     pub fn in_one_lane(&self, k: usize) -> bool {
         self.steps.get(k).is_some_and(|s| s.in_one_lane)
     }
+}
+
+/// Whether the box `bbox` lies in one lane of `map` (or a lane and its
+/// successor), by the rule of the module docs: the `in_one_lane` of one
+/// state, for planners that score their own predicted states.
+pub fn box_in_one_lane(map: &LaneGraph, bbox: &OrientedBox) -> bool {
+    in_one_lane(map, &bbox.corners().map(|c| lanes_containing(map, c)))
+}
+
+/// Whether `rear_axle` lies on a lane connector: the stand-in for nuPlan's
+/// intersection layer.
+pub fn in_intersection(map: &LaneGraph, rear_axle: Vec2) -> bool {
+    map.lanes_at(rear_axle)
+        .iter()
+        .any(|h| map.lane(h.lane).kind == LaneKind::Connector)
 }
 
 fn lanes_containing(map: &LaneGraph, p: Vec2) -> Vec<LaneId> {

@@ -155,12 +155,14 @@ pub fn no_ego_at_fault_collisions(history: &History, occupancy: &LaneOccupancy) 
                 continue;
             }
             collided.push(agent.id);
-            let collision_type = classify(&obs.ego, &ego_box, agent);
-            let at_fault = match collision_type {
-                CollisionType::ActiveFront | CollisionType::StoppedTrack => true,
-                CollisionType::ActiveLateral => !occupancy.in_one_lane(k),
-                CollisionType::StoppedEgo | CollisionType::ActiveRear => false,
-            };
+            let collision_type = collision_type(
+                &obs.ego,
+                &ego_box,
+                agent.kind,
+                agent.v,
+                &agent.bounding_box(),
+            );
+            let at_fault = collision_type.at_fault(occupancy.in_one_lane(k));
             events.push(CollisionEvent {
                 step: obs.step,
                 time: obs.time,
@@ -193,17 +195,38 @@ pub fn no_ego_at_fault_collisions(history: &History, occupancy: &LaneOccupancy) 
     }
 }
 
-/// nuPlan's `_get_collision_type`.
-fn classify(ego: &EgoState, ego_box: &OrientedBox, track: &TrackedAgent) -> CollisionType {
+impl CollisionType {
+    /// Whether a collision of this type is the ego's fault: front and
+    /// stopped-track ones always, a lateral one when the ego is not in one
+    /// lane (`ego_in_one_lane`), a rear or stopped-ego one never.
+    pub fn at_fault(self, ego_in_one_lane: bool) -> bool {
+        match self {
+            CollisionType::ActiveFront | CollisionType::StoppedTrack => true,
+            CollisionType::ActiveLateral => !ego_in_one_lane,
+            CollisionType::StoppedEgo | CollisionType::ActiveRear => false,
+        }
+    }
+}
+
+/// nuPlan's `_get_collision_type` of a contact between the ego (`ego`, its
+/// box `ego_box`) and a track of `kind` moving at `track_speed` with box
+/// `track_box` (its centre the track's position).
+pub fn collision_type(
+    ego: &EgoState,
+    ego_box: &OrientedBox,
+    kind: AgentKind,
+    track_speed: f64,
+    track_box: &OrientedBox,
+) -> CollisionType {
     if ego.v.abs() <= EGO_STOPPED_SPEED {
         CollisionType::StoppedEgo
-    } else if track.kind == AgentKind::StaticObject || track.v.abs() <= TRACK_STOPPED_SPEED {
+    } else if kind == AgentKind::StaticObject || track_speed.abs() <= TRACK_STOPPED_SPEED {
         CollisionType::StoppedTrack
-    } else if relative_angle(&ego.pose, track.pose.position()) > BEHIND_ANGLE {
+    } else if relative_angle(&ego.pose, track_box.center.position()) > BEHIND_ANGLE {
         CollisionType::ActiveRear
     } else {
         let c = ego_box.corners();
-        if segment_intersects_box(c[0], c[3], &track.bounding_box()) {
+        if segment_intersects_box(c[0], c[3], track_box) {
             CollisionType::ActiveFront
         } else {
             CollisionType::ActiveLateral

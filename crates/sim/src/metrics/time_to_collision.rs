@@ -26,7 +26,7 @@
 
 use super::lane_occupancy::LaneOccupancy;
 use super::no_ego_at_fault_collisions::{BEHIND_ANGLE, CollisionReport, relative_angle};
-use crate::geometry::{OrientedBox, Pose};
+use crate::geometry::{OrientedBox, Pose, Vec2};
 use crate::simulation::History;
 use serde::{Deserialize, Serialize};
 
@@ -87,10 +87,7 @@ pub fn time_to_collision(
                 .agents
                 .iter()
                 .filter(|a| !excluded.contains(&a.id))
-                .filter(|a| {
-                    let angle = relative_angle(&rear_axle, a.pose.position());
-                    angle < AHEAD_ANGLE || (lateral_too && angle <= BEHIND_ANGLE)
-                })
+                .filter(|a| is_relevant(&rear_axle, a.pose.position(), lateral_too))
                 .collect();
             if tracks.is_empty() {
                 return None;
@@ -125,6 +122,15 @@ pub fn time_to_collision(
         }
     }
     (ttc, report)
+}
+
+/// Whether a track at `position` counts for the ego's TTC (module docs):
+/// ahead, within [`AHEAD_ANGLE`] of the heading seen from `rear_axle`, or,
+/// when `lateral_too` (the ego not in one lane, or in an intersection), not
+/// behind.
+pub fn is_relevant(rear_axle: &Pose, position: Vec2, lateral_too: bool) -> bool {
+    let angle = relative_angle(rear_axle, position);
+    angle < AHEAD_ANGLE || (lateral_too && angle <= BEHIND_ANGLE)
 }
 
 /// A box moved by `ds` along its heading.
