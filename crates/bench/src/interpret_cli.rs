@@ -3,7 +3,7 @@
 //!
 //! Input lines are `{"id","instruction","context":{"lane_count","ego_lane"}}`
 //! (ego lane from the right, 0 = rightmost); output lines are
-//! `{"id","behaviors","schedule","diagnostics","fallback"}`, in input order.
+//! `{"id","behaviours","schedule","diagnostics","fallback"}`, in input order.
 //! The whole input is validated before the first instruction is sent. The
 //! `oracle` looks the instructions up in the dataset's labels
 //! (`<data>/instructions.jsonl`); an instruction it has no label for falls
@@ -11,12 +11,13 @@
 
 use clap::Args;
 use miette::{IntoDiagnostic, LabeledSpan, NamedSource, Result, miette};
+use point_bench::backends::{Backends, Explained};
 use point_bench::dataset;
-use point_bench::llm_spec::{Backends, Explained, LlmSpec};
-use point_llm_client::pipeline::{
-    InterpretFileError, InterpretOptions, InterpretSummary, Interpreter, OracleInterpreter,
-    RulesInterpreter, interpret_file_with,
+use point_bench::llm_spec::LlmSpec;
+use point_llm_client::interpret_file::{
+    InterpretFileError, InterpretOptions, InterpretSummary, interpret_file_with,
 };
+use point_llm_client::interpreter::{Interpreter, OracleInterpreter, RulesInterpreter};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -29,7 +30,7 @@ pub struct InterpretArgs {
     /// Input JSONL: {"id","instruction","context":{"lane_count","ego_lane"}} per line.
     #[arg(long)]
     input: PathBuf,
-    /// Output JSONL: {"id","behaviors","schedule","diagnostics","fallback"} per line.
+    /// Output JSONL: {"id","behaviours","schedule","diagnostics","fallback"} per line.
     #[arg(long)]
     out: PathBuf,
     /// Model name for URL backends (the API key comes from POINT_LLM_API_KEY, if set).

@@ -8,8 +8,9 @@
 //! schedule that still fails the check here (it cannot, unless the
 //! interpreter's context differed) falls back the same way.
 
-use crate::llm_spec::{Backends, LlmSpec, SealedLabel};
-use point_llm_client::pipeline::InterpretationRecord;
+use crate::backends::{Backends, SealedLabel};
+use crate::llm_spec::LlmSpec;
+use point_llm_client::interpreter::InterpretationRecord;
 use point_schedule_dsl::Behaviour;
 use point_schedule_dsl::Context;
 use point_schedule_dsl::checker::CheckedSchedule;

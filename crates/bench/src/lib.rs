@@ -4,7 +4,9 @@
 //! it, the methods, the parallel runner and the paper-style reports. The
 //! `point-bench` binary is the command-line front end.
 
+pub mod backends;
 pub mod dataset;
+mod drive;
 pub mod interpretation;
 pub mod latency;
 pub mod llm_spec;

@@ -28,7 +28,7 @@
 //! the diffusion sampler**, so no learned trajectory model is involved.
 
 pub use crate::llm_spec::LlmSpec;
-use point_planners::PlannerKind;
+use point_planners::Behaviour;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -41,7 +41,7 @@ pub enum Method {
         context: bool,
     },
     /// One planner for the whole scenario.
-    Single(PlannerKind),
+    Single(Behaviour),
     /// nuPlan's IDM planner.
     Idm {
         /// Whether it runs above our safety layer (`idm+safety`).
@@ -102,9 +102,7 @@ impl Method {
             "mode1" | "mode-1" => Method::Mode1,
             _ => {
                 if let Some(p) = name.strip_prefix("single:") {
-                    let kind = PlannerKind::ALL
-                        .into_iter()
-                        .find(|k| k.name() == p || (p == "lane_keep" && *k == PlannerKind::LaneKeep))
+                    let kind = Behaviour::from_name(p)
                         .ok_or_else(|| {
                             format!(
                                 "unknown planner `{p}` in `{name}`; expected one of keep_lane, change_left, change_right, accelerate, decelerate"
@@ -139,12 +137,59 @@ impl Method {
         }
     }
 
+    /// One method of each kind, as it runs by default.
+    pub const KINDS: [Method; 10] = [
+        Method::Ours { context: true },
+        Method::Single(Behaviour::KeepLane),
+        Method::DiluPlus,
+        Method::DiluPlusPlus,
+        Method::Mode1,
+        Method::Idm { safety: false },
+        Method::PdmClosed { safety: false },
+        Method::LogReplay { safety: false },
+        Method::DiffusionEs { safety: false },
+        Method::Ours { context: false },
+    ];
+
+    /// Which methods run above the safety layer and which without it, as
+    /// the tables' legend says it (from [`Method::safety_layer`]).
+    pub fn safety_legend() -> String {
+        let family = |m: Method| match m {
+            Method::Single(_) => "single:*".to_string(),
+            m => format!("{m}"),
+        };
+        let mut with: Vec<String> = Vec::new();
+        let mut without: Vec<String> = Vec::new();
+        for m in Self::KINDS {
+            let list = if m.safety_layer() {
+                &mut with
+            } else {
+                &mut without
+            };
+            let name = family(m);
+            if !list.contains(&name) {
+                list.push(name);
+            }
+        }
+        let quote = |v: &[String]| {
+            v.iter()
+                .map(|n| format!("`{n}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!(
+            "Safety layer: {} run above it (it belongs to their planners); {} run without it, as their authors define them, and with it only as `<name>+safety`.",
+            quote(&with),
+            quote(&without)
+        )
+    }
+
     /// Parses a comma-separated list; `single:*` expands to all five.
     pub fn parse_list(list: &str) -> Result<Vec<Method>, String> {
         let mut out = Vec::new();
         for item in list.split(',').filter(|s| !s.trim().is_empty()) {
             if item.trim() == "single:*" {
-                out.extend(PlannerKind::ALL.into_iter().map(Method::Single));
+                out.extend(Behaviour::ALL.into_iter().map(Method::Single));
             } else {
                 out.push(Method::parse(item)?);
             }
@@ -164,7 +209,7 @@ impl Method {
             Method::PdmClosed { safety: false },
             Method::LogReplay { safety: false },
         ];
-        v.extend(PlannerKind::ALL.into_iter().map(Method::Single));
+        v.extend(Behaviour::ALL.into_iter().map(Method::Single));
         v
     }
 
@@ -283,5 +328,29 @@ mod tests {
                 .unwrap_err()
                 .contains("unsupported --llm backend")
         );
+    }
+
+    #[test]
+    fn the_safety_legend_sorts_every_kind_by_safety_layer() {
+        let legend = Method::safety_legend();
+        let (with, without) = legend.split_once(" run above it").unwrap();
+        for m in [
+            "`ours`",
+            "`single:*`",
+            "`dilu+`",
+            "`dilu++`",
+            "`mode1`",
+            "`ours:no-context`",
+        ] {
+            assert!(with.contains(m), "{m} not above the layer: {legend}");
+        }
+        for m in [
+            "`idm`",
+            "`pdm-closed`",
+            "`log-replay`",
+            "`diffusion-es-style`",
+        ] {
+            assert!(without.contains(m) && !with.contains(m), "{m}: {legend}");
+        }
     }
 }

@@ -17,7 +17,7 @@
 //!    that much below: decelerate to it; then keep lane at it. Without a
 //!    target speed: keep lane at the limit.
 //! 3. **Time headway.** `time_headway` is the lane keeper's headway
-//!    (`PlannerCommand::LaneKeep::headway`) in the keep-lane phase. The
+//!    (`PlannerCommand::KeepLane::headway`) in the keep-lane phase. The
 //!    lane-change and speed-change commands have no headway parameter:
 //!    there it is ignored (their own defaults apply).
 //!
@@ -29,8 +29,8 @@
 //! accelerate, change_right) cannot be expressed: the target lane is where
 //! the drive ends.
 
+use crate::drive::Drive;
 use crate::llm_spec::LlmSpec;
-use crate::runner::Drive;
 use point_llm_client::paradigms::PlannerConfig as ModeConfig;
 use point_planners::{
     EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput,
@@ -157,7 +157,7 @@ impl Mode1Policy {
                 }
             };
         }
-        let keep = |v: Option<f64>| PlannerCommand::LaneKeep {
+        let keep = |v: Option<f64>| PlannerCommand::KeepLane {
             target_speed: v,
             headway: p.headway,
         };
@@ -197,7 +197,7 @@ impl EgoPlanner for Mode1Policy {
         let plan = self.stack.plan(&cmd, input);
         *self
             .planner_ticks
-            .entry(cmd.kind().name().to_string())
+            .entry(cmd.behaviour().name().to_string())
             .or_default() += 1;
         if configured && plan.status == PlannerStatus::Done {
             match cmd {

@@ -9,10 +9,10 @@
 //! [`PlannerStack`], above the same safety layer and tracker as every
 //! method.
 //!
-//! - **`dilu++`** passes the instruction: `select_behavior(scene, history,
+//! - **`dilu++`** passes the instruction: `select_behaviour(scene, history,
 //!   Some(instruction))`.
 //! - **`dilu+`** is instruction-free: with an LLM backend it calls
-//!   `select_behavior(scene, history, None)`. The offline backends cannot
+//!   `select_behaviour(scene, history, None)`. The offline backends cannot
 //!   stand in for that (the oracle follows the label whatever it is told),
 //!   so with `oracle` and `rules` `dilu+` uses the **expert-route
 //!   selector** [`expert_choice`]: the lane the expert trajectory is in
@@ -62,10 +62,10 @@
 //! `fallback` is set when any call fell back to `keep_lane`; the applied
 //! latency is the mean over the calls.
 
+use crate::drive::Drive;
 use crate::llm_spec::LlmSpec;
 use crate::method::Method;
 use crate::record::LlmUsage;
-use crate::runner::Drive;
 use point_planners::{
     EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput,
 };
@@ -183,7 +183,7 @@ impl Mode2Policy {
                     decel: DECEL,
                     stop_at: None,
                 },
-                c => PlannerCommand::LaneKeep {
+                c => PlannerCommand::KeepLane {
                     target_speed: c,
                     headway: None,
                 },
@@ -297,7 +297,7 @@ impl EgoPlanner for Mode2Policy {
         let plan = self.stack.plan(&cmd, input);
         *self
             .planner_ticks
-            .entry(cmd.kind().name().to_string())
+            .entry(cmd.behaviour().name().to_string())
             .or_default() += 1;
         self.update_completion(plan.status, input);
         plan
@@ -370,7 +370,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
                 }
                 Some(p) => {
                     let instruction = with_instruction.then_some(d.view.instruction.as_str());
-                    let r = d.backends.block_on(p.select_behavior(
+                    let r = d.backends.block_on(p.select_behaviour(
                         &scene,
                         policy.history(),
                         instruction,
@@ -380,7 +380,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
                     usage.completion_tokens += u64::from(r.usage.completion_tokens);
                     fallback |= r.fallback;
                     wall_ms += r.latency_ms as f64;
-                    (r.output.behavior, d.applied_latency(&r.calls))
+                    (r.output.behaviour, d.applied_latency(&r.calls))
                 }
             };
             latencies.push(latency);

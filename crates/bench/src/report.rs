@@ -496,6 +496,7 @@ pub fn table1(s: &Summary) -> String {
         );
     }
     out.push_str("\nREA and intent carry 95 % bootstrap intervals clustered by instruction. Rows marked (upper bound) are answered by the `oracle` backend, which reads the labels: they bound what interpretation can reach and are not results of a method.\n");
+    let _ = writeln!(out, "\n{}", crate::method::Method::safety_legend());
     out
 }
 

@@ -24,8 +24,8 @@
 //! `keep_lane`. Reward terms cannot ask for a stop without a place, nor
 //! order manoeuvres (no overtake): those are the paradigm's limits.
 
+use crate::drive::Drive;
 use crate::llm_spec::LlmSpec;
-use crate::runner::Drive;
 use point_llm_client::paradigms::RewardTerms;
 use point_planners::baselines::pdm_closed::ScoreModifiers;
 use point_planners::baselines::{PdmClosed, PdmConfig};

@@ -9,10 +9,10 @@
 //! (a decelerate to 0 m/s) is held, since "stop" means staying stopped;
 //! anything else hands over to plain lane keeping.
 
+use crate::drive::Drive;
 use crate::interpretation::{self, Interpretation};
 use crate::method::LlmSpec;
 use crate::record::LlmUsage;
-use crate::runner::Drive;
 use point_planners::{
     EgoPlanner, Plan, PlannerCommand, PlannerConfig, PlannerStack, PlannerStatus, PlanningInput,
 };
@@ -93,7 +93,7 @@ impl EgoPlanner for ScheduledPolicy {
         let plan = self.stack.plan(&cmd, input);
         *self
             .planner_ticks
-            .entry(cmd.kind().name().to_string())
+            .entry(cmd.behaviour().name().to_string())
             .or_default() += 1;
         if scheduled {
             self.last_status = Some(plan.status);
@@ -122,7 +122,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     );
     let runner = match checked.as_ref() {
         Some(c) => ScheduleRunner::new(c, &ctx),
-        None => ScheduleRunner::lane_keeping(),
+        None => ScheduleRunner::keep_lane(),
     }
     .map_err(|e| e.to_string())?;
     // The schedule arrives after the modelled delay: fixed, sampled or

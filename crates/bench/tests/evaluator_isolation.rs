@@ -118,6 +118,8 @@ fn checked_files() -> Vec<PathBuf> {
         "reward_pdm.rs",
         "interpretation.rs",
         "llm_spec.rs",
+        "backends.rs",
+        "drive.rs",
         // The dataset's neutral driver: the pair filter judges its runs
         // with the evaluator, so the driver itself must not aim at it.
         "dataset/neutral.rs",

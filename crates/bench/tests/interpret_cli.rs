@@ -81,7 +81,7 @@ fn oracle_predicts_the_labelled_behaviours() {
     assert_eq!(pred.len(), 3);
     for (line, (id, behaviours)) in pred.iter().zip(expected()) {
         assert_eq!(line["id"], id);
-        assert_eq!(line["behaviors"], behaviours, "{id}");
+        assert_eq!(line["behaviours"], behaviours, "{id}");
         assert_eq!(line["fallback"], false);
         assert!(!line["schedule"]["steps"].as_array().unwrap().is_empty());
     }
@@ -127,17 +127,17 @@ fn oracle_pull_over_uses_the_context() {
     let pred = lines(&out);
     // Two lanes to the right of lane 2, none to the right of lane 0.
     assert_eq!(
-        pred[0]["behaviors"],
+        pred[0]["behaviours"],
         json!(["change_right", "change_right", "decelerate"])
     );
-    assert_eq!(pred[1]["behaviors"], json!(["decelerate"]));
+    assert_eq!(pred[1]["behaviours"], json!(["decelerate"]));
 }
 
 #[test]
 fn rules_classifies_the_slow_car_ahead_as_an_overtake() {
     let (pred, stdout) = run_offline("rules");
     assert_eq!(pred.len(), 3);
-    assert_eq!(pred[0]["behaviors"], expected()[0].1);
+    assert_eq!(pred[0]["behaviours"], expected()[0].1);
     for line in &pred {
         assert_eq!(line["fallback"], false);
     }
@@ -165,7 +165,7 @@ fn unknown_instruction_falls_back_with_the_oracles_reason() {
     ]);
     assert!(o.status.success());
     let pred = lines(&out);
-    assert_eq!(pred[0]["behaviors"], json!(["keep_lane"]));
+    assert_eq!(pred[0]["behaviours"], json!(["keep_lane"]));
     assert_eq!(pred[0]["fallback"], true);
     assert_eq!(
         pred[0]["diagnostics"][0]["message"],

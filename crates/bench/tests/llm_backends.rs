@@ -217,7 +217,7 @@ fn url_backend_interprets_with_the_served_schedule_and_sends_the_key() {
     assert_eq!(out.len(), 2);
     for (line, id) in out.iter().zip(["a", "b"]) {
         assert_eq!(line["id"], id);
-        assert_eq!(line["behaviors"], json!(["change_left"]));
+        assert_eq!(line["behaviours"], json!(["change_left"]));
         assert_eq!(line["fallback"], false);
         assert_eq!(
             line["schedule"]["steps"][0]["plan"]["planner"], "change_left",
@@ -369,9 +369,9 @@ fn replay_cache_miss_falls_back_with_a_cache_miss_diagnostic() {
         "{stdout}"
     );
     let pred = lines(&out);
-    assert_eq!(pred[0]["behaviors"], json!(["change_left"]));
+    assert_eq!(pred[0]["behaviours"], json!(["change_left"]));
     assert_eq!(pred[0]["fallback"], false);
-    assert_eq!(pred[1]["behaviors"], json!(["keep_lane"]));
+    assert_eq!(pred[1]["behaviours"], json!(["keep_lane"]));
     assert_eq!(pred[1]["fallback"], true);
     let d = &pred[1]["diagnostics"][0];
     assert_eq!(d["name"], "cache-miss", "{d}");

@@ -9,9 +9,9 @@
 //! - [`prompt`]: versioned prompt templates (`prompts/v2/*.md`) and the [`prompt::PromptBuilder`],
 //!   with few-shot examples compiled by the DSL compiler and the "w.o. Context" switch;
 //! - [`pipeline`]: raw text → JSON → JSON Schema → typed AST → checker, one repair round,
-//!   lane-keeping fallback, [`pipeline::InterpretationRecord`]s, the
-//!   [`pipeline::Interpreter`] trait (LLM, rules, oracle) and
-//!   [`pipeline::interpret_file`] for `point-bench interpret`;
+//!   lane-keeping fallback, [`interpreter::InterpretationRecord`]s, the
+//!   [`interpreter::Interpreter`] trait (LLM, rules, oracle) and
+//!   [`interpret_file::interpret_file`] for `point-bench interpret`;
 //! - [`rules`]: the keyword/pattern intent classifier baseline (not an LLM);
 //! - [`oracle`]: the POINT intents, the label rule and labelled schedules (the upper bound);
 //! - [`paradigms`]: Mode II (DiLu-style behaviour selection), Mode I (planner configuration)
@@ -67,6 +67,8 @@ pub mod backend;
 pub mod cache;
 pub mod capability;
 pub mod error;
+pub mod interpret_file;
+pub mod interpreter;
 pub mod local;
 pub mod message;
 pub mod openai;

@@ -1,6 +1,6 @@
 //! The other instruction-following paradigms the bench compares with schedules (Mode III).
 //!
-//! - **Mode II** (DiLu-style): [`Paradigm::select_behavior`] picks one of the five behaviours
+//! - **Mode II** (DiLu-style): [`Paradigm::select_behaviour`] picks one of the five behaviours
 //!   once per decision period, from the scene, the behaviours completed so far and the
 //!   instruction (if any). Reply: `{"behavior", "rationale"}` ([`BehaviourChoice`]).
 //! - **Mode I**: [`Paradigm::configure`] sets planner parameters once at the start:
@@ -36,8 +36,11 @@ use crate::{BackendInfo, LlmBackend, StructuredSchema, Usage};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BehaviourChoice {
-    /// One of the five behaviours.
-    pub behavior: Behaviour,
+    /// One of the five behaviours. Its reply key is `behavior`, frozen
+    /// with prompt version v2 (the Mode II prompt and schema the LLM sees,
+    /// and so the record/replay cache keys).
+    #[serde(rename = "behavior")]
+    pub behaviour: Behaviour,
     /// Short reason.
     pub rationale: String,
 }
@@ -240,7 +243,7 @@ impl<T: Serialize + serde::de::DeserializeOwned + Send> Task for ParadigmTask<T>
 fn check_choice(choice: &BehaviourChoice, facts: &SceneFacts) -> Vec<Finding> {
     let mut out = Vec::new();
     if let Some(road) = facts.road() {
-        let off = match choice.behavior {
+        let off = match choice.behaviour {
             Behaviour::ChangeLeft => road.ego_lane + 1 >= road.lane_count,
             Behaviour::ChangeRight => road.ego_lane == 0,
             _ => false,
@@ -252,7 +255,7 @@ fn check_choice(choice: &BehaviourChoice, facts: &SceneFacts) -> Vec<Finding> {
                 "/behavior",
                 format!(
                     "{} from lane {} of {} leaves the road",
-                    choice.behavior.name(),
+                    choice.behaviour.name(),
                     road.ego_lane,
                     road.lane_count
                 ),
@@ -372,7 +375,7 @@ pub fn reward_task() -> &'static ParadigmTask<RewardTerms> {
 }
 
 /// The result of one paradigm call, with the same accounting as an
-/// [`crate::pipeline::InterpretationRecord`].
+/// [`crate::interpreter::InterpretationRecord`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParadigmRecord<T> {
     /// `"llm"`, `"rules"` or `"oracle"`.
@@ -404,6 +407,15 @@ pub struct ParadigmRecord<T> {
 }
 
 impl<T> ParadigmRecord<T> {
+    /// The record of a paradigm that could not answer at all: `output` (the
+    /// caller's fallback), no calls, and `why` as its one diagnostic.
+    pub fn unanswered(method: &str, output: T, why: Finding) -> Self {
+        let mut record = Self::offline(method, output, Vec::new());
+        record.fallback = true;
+        record.diagnostics = vec![why];
+        record
+    }
+
     fn offline(method: &str, output: T, notes: Vec<String>) -> Self {
         Self {
             method: method.into(),
@@ -431,7 +443,7 @@ pub trait Paradigm: Send + Sync {
 
     /// Mode II: the behaviour to run next, given the behaviours completed so far (oldest
     /// first). Fallback: `keep_lane`.
-    async fn select_behavior(
+    async fn select_behaviour(
         &self,
         scene: &SceneGraph,
         history: &[Behaviour],
@@ -539,7 +551,7 @@ impl Paradigm for LlmParadigms {
         "llm"
     }
 
-    async fn select_behavior(
+    async fn select_behaviour(
         &self,
         scene: &SceneGraph,
         history: &[Behaviour],
@@ -558,7 +570,7 @@ impl Paradigm for LlmParadigms {
         )
         .await;
         let fallback = BehaviourChoice {
-            behavior: Behaviour::KeepLane,
+            behaviour: Behaviour::KeepLane,
             rationale: "fallback".into(),
         };
         self.record(validated, fallback, true, Some(text))
@@ -629,19 +641,19 @@ fn road_or_default(facts: &SceneFacts, notes: &mut Vec<String>) -> RoadContext {
 fn next_behaviour(plan: &Plan, history: &[Behaviour], facts: &SceneFacts) -> BehaviourChoice {
     let Some(&next) = plan.behaviours.get(history.len()) else {
         return BehaviourChoice {
-            behavior: Behaviour::KeepLane,
+            behaviour: Behaviour::KeepLane,
             rationale: "the requested behaviours are done".into(),
         };
     };
     let choice = BehaviourChoice {
-        behavior: next,
+        behaviour: next,
         rationale: format!("step {} of the plan", history.len() + 1),
     };
     if check_choice(&choice, facts).is_empty() {
         choice
     } else {
         BehaviourChoice {
-            behavior: Behaviour::KeepLane,
+            behaviour: Behaviour::KeepLane,
             rationale: format!("{} is not possible from this lane", next.name()),
         }
     }
@@ -739,7 +751,7 @@ impl Paradigm for RulesParadigms {
         "rules"
     }
 
-    async fn select_behavior(
+    async fn select_behaviour(
         &self,
         scene: &SceneGraph,
         history: &[Behaviour],
@@ -823,7 +835,7 @@ impl Paradigm for OracleParadigms {
         "oracle"
     }
 
-    async fn select_behavior(
+    async fn select_behaviour(
         &self,
         scene: &SceneGraph,
         history: &[Behaviour],

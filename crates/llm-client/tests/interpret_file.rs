@@ -4,10 +4,10 @@ mod support;
 
 use std::sync::Arc;
 
-use point_llm_client::pipeline::{
-    InterpretFileError, InterpretOptions, InterpretOutput, LlmInterpreter, OracleInterpreter,
-    RulesInterpreter, interpret_file, interpret_file_with,
+use point_llm_client::interpret_file::{
+    InterpretFileError, InterpretOptions, InterpretOutput, interpret_file, interpret_file_with,
 };
+use point_llm_client::interpreter::{LlmInterpreter, OracleInterpreter, RulesInterpreter};
 use point_schedule_dsl::{Behaviour, Context, compile};
 use support::{Behaviour as Reply, MockServer};
 
@@ -46,12 +46,12 @@ async fn oracle_and_rules_write_one_line_per_input_in_order() {
     assert_eq!(ids, ["a", "b", "c", "d"]);
     use Behaviour::*;
     assert_eq!(
-        lines[0].behaviors,
+        lines[0].behaviours,
         [ChangeLeft, Accelerate, ChangeRight, ChangeRight, Decelerate]
     );
-    assert_eq!(lines[1].behaviors, [Decelerate]);
-    assert_eq!(lines[2].behaviors, [ChangeRight]);
-    assert!(lines[3].fallback && lines[3].behaviors == [KeepLane]);
+    assert_eq!(lines[1].behaviours, [Decelerate]);
+    assert_eq!(lines[2].behaviours, [ChangeRight]);
+    assert!(lines[3].fallback && lines[3].behaviours == [KeepLane]);
 
     // The rules baseline drops the impossible right change from lane 0 and keeps lane.
     let out = dir.path().join("rules.jsonl");
@@ -60,9 +60,9 @@ async fn oracle_and_rules_write_one_line_per_input_in_order() {
         .unwrap();
     assert_eq!(summary.fallback, 0);
     let lines = read(&out);
-    assert_eq!(lines[1].behaviors, [Decelerate]);
-    assert_eq!(lines[2].behaviors, [ChangeRight]);
-    assert_eq!(lines[3].behaviors, [KeepLane]);
+    assert_eq!(lines[1].behaviours, [Decelerate]);
+    assert_eq!(lines[2].behaviours, [ChangeRight]);
+    assert_eq!(lines[3].behaviours, [KeepLane]);
 }
 
 #[tokio::test]
@@ -107,7 +107,7 @@ async fn llm_interpreter_runs_concurrently_and_keeps_records() {
     let out = read(&out);
     assert!(
         out.iter()
-            .all(|l| l.behaviors == [Behaviour::ChangeLeft] && !l.fallback)
+            .all(|l| l.behaviours == [Behaviour::ChangeLeft] && !l.fallback)
     );
     assert_eq!(std::fs::read_to_string(records).unwrap().lines().count(), 6);
 }
@@ -182,7 +182,7 @@ async fn bad_input_lines_are_named() {
 struct HangsOnStop;
 
 #[async_trait::async_trait]
-impl point_llm_client::pipeline::Interpreter for HangsOnStop {
+impl point_llm_client::interpreter::Interpreter for HangsOnStop {
     fn method(&self) -> &str {
         "hangs"
     }
@@ -193,7 +193,7 @@ impl point_llm_client::pipeline::Interpreter for HangsOnStop {
         scene: Option<&point_sim::scene_graph::SceneGraph>,
         ctx: &Context,
         with_context: bool,
-    ) -> point_llm_client::pipeline::InterpretationRecord {
+    ) -> point_llm_client::interpreter::InterpretationRecord {
         if instruction.starts_with("Stop right here") {
             std::future::pending::<()>().await;
         }
@@ -222,7 +222,7 @@ async fn finished_predictions_are_on_disk_before_the_run_ends() {
     assert_eq!(lines.len(), 1);
     assert_eq!(lines[0].id, "a");
     assert_eq!(
-        lines[0].behaviors,
+        lines[0].behaviours,
         [
             Behaviour::ChangeLeft,
             Behaviour::Accelerate,

@@ -23,13 +23,7 @@ async fn local_llama_server_answers_within_json_schema() {
     );
     assert_eq!(info.model, "SmolLM2-135M-Instruct.Q4_1.gguf");
 
-    let behaviours = [
-        "lane_keep",
-        "left_change",
-        "right_change",
-        "accelerate",
-        "decelerate",
-    ];
+    let behaviours = point_sim::Behaviour::ALL.map(|b| b.name());
     let schema = json!({
         "type": "object",
         "properties": {"behavior": {"type": "string", "enum": behaviours}},

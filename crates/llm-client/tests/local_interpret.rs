@@ -9,8 +9,9 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use point_llm_client::interpreter::{Interpreter, LlmInterpreter};
 use point_llm_client::oracle::{Intent, RoadContext, expand_intents};
-use point_llm_client::pipeline::{Interpreter, LlmInterpreter, RequestOptions};
+use point_llm_client::pipeline::RequestOptions;
 use point_llm_client::{LocalBackend, LocalConfig};
 use point_schedule_dsl::{Context, check};
 

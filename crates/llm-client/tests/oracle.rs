@@ -1,9 +1,9 @@
 //! The oracle compiles every POINT label into a schedule the DSL checker accepts.
 
+use point_llm_client::interpreter::{Interpreter, OracleInterpreter};
 use point_llm_client::oracle::{
     Behaviour, Intent, Label, RoadContext, expand_intents, label_schedule,
 };
-use point_llm_client::pipeline::{Interpreter, OracleInterpreter};
 use point_schedule_dsl::ast::PlannerCall;
 use point_schedule_dsl::{Context, check};
 use point_sim::Vec2;

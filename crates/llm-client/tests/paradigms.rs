@@ -88,10 +88,10 @@ async fn mode2_off_road_choice_is_repaired() {
     ])
     .await;
     let record = llm(&server)
-        .select_behavior(&scene(2, 0), &[], Some("Let the car behind pass."))
+        .select_behaviour(&scene(2, 0), &[], Some("Let the car behind pass."))
         .await;
     assert!(record.repaired && !record.fallback);
-    assert_eq!(record.output.behavior, Behaviour::KeepLane);
+    assert_eq!(record.output.behaviour, Behaviour::KeepLane);
     let failure = record.calls[0].failure.as_ref().unwrap();
     assert_eq!(
         (failure.stage, failure.findings[0].code.as_str()),
@@ -110,9 +110,9 @@ async fn mode2_off_road_choice_is_repaired() {
 #[tokio::test]
 async fn mode2_unknown_behaviour_fails_the_schema_and_falls_back() {
     let server = MockServer::always(complete(r#"{"behavior": "fly", "rationale": ""}"#)).await;
-    let record = llm(&server).select_behavior(&scene(3, 1), &[], None).await;
+    let record = llm(&server).select_behaviour(&scene(3, 1), &[], None).await;
     assert!(record.fallback);
-    assert_eq!(record.output.behavior, Behaviour::KeepLane);
+    assert_eq!(record.output.behaviour, Behaviour::KeepLane);
     assert_eq!(record.calls.len(), 2);
     for call in &record.calls {
         let failure = call.failure.as_ref().unwrap();
@@ -191,10 +191,10 @@ async fn rules_pull_over_from_the_leftmost_lane() {
     let mut chosen = Vec::new();
     for ego_lane in [2, 1, 0, 0] {
         let choice = rules
-            .select_behavior(&scene(3, ego_lane), &history, Some(text))
+            .select_behaviour(&scene(3, ego_lane), &history, Some(text))
             .await
             .output
-            .behavior;
+            .behaviour;
         chosen.push(choice);
         history.push(choice);
     }
@@ -212,16 +212,19 @@ async fn rules_pull_over_from_the_leftmost_lane() {
 #[tokio::test]
 async fn oracle_overtake_and_let_pass() {
     let oracle = OracleParadigms::new(Label::new(vec![Intent::Overtake]));
-    let first = oracle.select_behavior(&scene(2, 0), &[], None).await.output;
-    assert_eq!(first.behavior, Behaviour::ChangeLeft);
-    let second = oracle
-        .select_behavior(&scene(2, 1), &[Behaviour::ChangeLeft], None)
+    let first = oracle
+        .select_behaviour(&scene(2, 0), &[], None)
         .await
         .output;
-    assert_eq!(second.behavior, Behaviour::Accelerate);
+    assert_eq!(first.behaviour, Behaviour::ChangeLeft);
+    let second = oracle
+        .select_behaviour(&scene(2, 1), &[Behaviour::ChangeLeft], None)
+        .await
+        .output;
+    assert_eq!(second.behaviour, Behaviour::Accelerate);
     // From the leftmost lane the label is not allowed: keep lane, with a note.
-    let record = oracle.select_behavior(&scene(2, 1), &[], None).await;
-    assert_eq!(record.output.behavior, Behaviour::KeepLane);
+    let record = oracle.select_behaviour(&scene(2, 1), &[], None).await;
+    assert_eq!(record.output.behaviour, Behaviour::KeepLane);
     assert!(
         record.notes[0].contains("not allowed"),
         "{:?}",

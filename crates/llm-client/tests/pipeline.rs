@@ -4,10 +4,8 @@ mod support;
 
 use std::sync::Arc;
 
-use point_llm_client::pipeline::{
-    CallKind, InterpretationRecord, Interpreter, LlmInterpreter, ScheduleTask, Stage,
-    validate_reply,
-};
+use point_llm_client::interpreter::{InterpretationRecord, Interpreter, LlmInterpreter};
+use point_llm_client::pipeline::{CallKind, ScheduleTask, Stage, validate_reply};
 use point_llm_client::{LlmBackend, Recording, Replay};
 use point_schedule_dsl::{Behaviour, Context, compile};
 use support::{Behaviour as Reply, MockServer};

@@ -118,7 +118,7 @@ fn scenes() -> Vec<Scene> {
     let centre = 100.0 + EGO.rear_axle_to_center;
     vec![
         scene(
-            "lane_keep",
+            "keep_lane",
             curve(),
             on_curve,
             |m| vec![car(1, m, 0, 150.0, 12.0)],

@@ -8,10 +8,10 @@
 //! holds only simulation facts (no wall-clock times), so equal inputs give
 //! bit-identical logs.
 
-use crate::command::PlannerStatus;
 use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
 use crate::safety::{Intervention, SafetyLayer};
 use point_controller::LqrTracker;
+use point_sim::behaviour::PlannerStatus;
 use point_sim::{EgoCommand, SceneGraph, Simulation};
 use serde::{Deserialize, Serialize};
 

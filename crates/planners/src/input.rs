@@ -1,6 +1,6 @@
 //! What every ego planner sees each tick, and what it returns.
 
-use crate::command::PlannerStatus;
+use point_sim::behaviour::PlannerStatus;
 use point_sim::{
     AgentState, LaneGraph, LaneId, Observation, SceneGraph, Trajectory, VehicleParams,
 };

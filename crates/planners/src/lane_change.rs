@@ -25,14 +25,13 @@
 //! Without a neighbour on that side the planner keeps lane and reports
 //! Blocked ("no left lane").
 
-use crate::command::PlannerStatus;
 use crate::gap_acceptance::Strictness;
 use crate::gap_seeking::{LaneCar, Seek, SeekConfig, SeekInput};
-use crate::lane_keep::{self, forecast, speed_or, view_of};
+use crate::in_lane::{self, Core, forecast, speed_or, view_of};
 use crate::mpc::{LateralRequest, Motion};
 use crate::reference::ReferencePath;
-use crate::stack::Core;
 use crate::{Plan, PlanInfo, PlanningInput};
+use point_sim::behaviour::PlannerStatus;
 use point_sim::{LaneId, LaneSlot};
 use serde::{Deserialize, Serialize};
 
@@ -185,10 +184,9 @@ impl LaneChange {
                     if done {
                         self.phase = ChangePhase::Done;
                     }
-                    let req = lane_keep::keep_request(core, target_v, headway);
+                    let req = in_lane::keep_request(core, target_v, headway);
                     let extra = (!done).then_some(original);
-                    let motion =
-                        lane_keep::plan_in_lane(core, input, target, req, extra, &mut info);
+                    let motion = in_lane::plan_in_lane(core, input, target, req, extra, &mut info);
                     let status = if done {
                         PlannerStatus::Done
                     } else {
@@ -214,8 +212,8 @@ impl LaneChange {
                     return self.keep(core, input, original, Some(target), target_v, why, info);
                 }
                 ChangePhase::Done => {
-                    let req = lane_keep::keep_request(core, target_v, headway);
-                    let motion = lane_keep::plan_in_lane(core, input, lane, req, None, &mut info);
+                    let req = in_lane::keep_request(core, target_v, headway);
+                    let motion = in_lane::plan_in_lane(core, input, lane, req, None, &mut info);
                     return finish(motion, PlannerStatus::Done, info);
                 }
             }
@@ -360,8 +358,8 @@ impl LaneChange {
     ) -> Plan {
         info.note = Some(why);
         let headway = core.mpc.longitudinal_config().headway;
-        let req = lane_keep::keep_request(core, target_v, headway);
-        let motion = lane_keep::plan_in_lane(core, input, lane, req, extra, &mut info);
+        let req = in_lane::keep_request(core, target_v, headway);
+        let motion = in_lane::plan_in_lane(core, input, lane, req, extra, &mut info);
         finish(motion, PlannerStatus::Blocked, info)
     }
 
@@ -385,7 +383,7 @@ impl LaneChange {
             input.observation.time,
         );
         let headway = core.mpc.longitudinal_config().headway;
-        let mut req = lane_keep::keep_request(core, target_v, headway);
+        let mut req = in_lane::keep_request(core, target_v, headway);
         let own = view_of(input, |l| original_path.contains_lane(l));
         let tgt = view_of(input, |l| target_path.contains_lane(l));
         req.lead = own.and_then(|v| v.lead.as_ref()).map(forecast);

@@ -36,7 +36,7 @@
 //! v̄ₖ = vₖ tan θ_max + ε couples the lateral motion to the planned speed vₖ:
 //! a slow vehicle cannot move sideways fast.
 
-use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings, check_positive};
+use crate::qp::{InstanceCache, Qp, QpBuilder, QpError, Row, SolverSettings, check_positive};
 use crate::row_groups::{ActiveGroups, CallStats};
 use serde::{Deserialize, Serialize};
 
@@ -171,7 +171,7 @@ pub struct LateralQp {
     steps: usize,
     dt: f64,
     settings: SolverSettings,
-    instances: Vec<Option<Instance>>,
+    instances: InstanceCache<Instance>,
     active: ActiveGroups,
     stats: CallStats,
 }
@@ -180,10 +180,7 @@ impl std::fmt::Debug for LateralQp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LateralQp")
             .field("steps", &self.steps)
-            .field(
-                "built",
-                &self.instances.iter().filter(|i| i.is_some()).count(),
-            )
+            .field("built", &self.instances.built())
             .field("stats", &self.stats)
             .finish()
     }
@@ -209,7 +206,7 @@ impl LateralQp {
             steps,
             dt,
             settings: *settings,
-            instances: (0..16).map(|_| None).collect(),
+            instances: InstanceCache::new(4),
             active: ActiveGroups::new(4),
             stats: CallStats::default(),
         };
@@ -219,10 +216,11 @@ impl LateralQp {
 
     fn instance(&mut self, mask: u32) -> Result<&mut Instance, QpError> {
         let i = mask as usize;
-        if self.instances[i].is_none() {
-            self.instances[i] = Some(self.build(mask)?);
+        if !self.instances.contains(i) {
+            let inst = self.build(mask)?;
+            return Ok(self.instances.insert(i, inst));
         }
-        Ok(self.instances[i].as_mut().expect("built above"))
+        Ok(self.instances.get_mut(i).expect("built"))
     }
 
     fn build(&self, mask: u32) -> Result<Instance, QpError> {

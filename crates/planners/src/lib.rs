@@ -1,8 +1,9 @@
 //! `point-planners`: the five Frenet MPC motion planners (QPs solved by
 //! Clarabel), the safety layer beneath them, and the baseline planners.
 //!
-//! A [`PlannerCommand`] (lane keep, change left/right, accelerate,
-//! decelerate) goes to the [`PlannerStack`], which plans one tick: the
+//! A [`PlannerCommand`] (keep lane, change left/right, accelerate,
+//! decelerate; the vocabulary is `point_sim::behaviour`) goes to the
+//! [`PlannerStack`], which plans one tick: the
 //! longitudinal QP ([`longitudinal`]) then the lateral QP ([`lateral`]) on a
 //! 20 × 0.2 s grid ([`mpc`]), mapped to a world-frame trajectory sampled
 //! every 0.1 s ([`frenet_trajectory`]). The [`safety`] layer checks every
@@ -14,15 +15,16 @@
 
 pub mod baselines;
 pub mod closed_loop;
-pub mod command;
 pub mod config;
 pub mod fallback;
 pub mod frenet_trajectory;
 pub mod gap_acceptance;
 pub mod gap_seeking;
+pub mod in_lane;
 pub mod input;
+pub mod keep_lane;
 pub mod lane_change;
-pub mod lane_keep;
+pub mod lane_path;
 pub mod lateral;
 pub mod longitudinal;
 pub mod mpc;
@@ -34,9 +36,9 @@ pub mod speed_change;
 pub mod speed_profile;
 pub mod stack;
 
-pub use command::{PlannerCommand, PlannerKind, PlannerStatus};
 pub use config::PlannerConfig;
 pub use input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
 pub use lane_change::ChangePhase;
+pub use point_sim::behaviour::{Behaviour, PlannerCommand, PlannerStatus};
 pub use qp::SolverSettings;
 pub use stack::PlannerStack;

@@ -31,9 +31,10 @@
 //! unbounded are left out, so one Clarabel solver is kept per combination
 //! of groups, each built on first use and then reused.
 
-use crate::qp::{Qp, QpBuilder, QpError, Row, SolverSettings, check_positive};
+use crate::qp::{InstanceCache, Qp, QpBuilder, QpError, Row, SolverSettings, check_positive};
 use crate::row_groups::{ActiveGroups, CallStats};
 use crate::speed_profile;
+pub use crate::speed_profile::{GapSlacks, SpeedPlan};
 use serde::{Deserialize, Serialize};
 
 /// Weights and limits of the longitudinal QP.
@@ -140,32 +141,6 @@ pub struct LongitudinalInput<'a> {
     pub stop: Option<f64>,
 }
 
-/// Slacks of the gap-row groups; 0 when met or absent.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct GapSlacks {
-    /// Own-lane leader rows (m).
-    pub lead: f64,
-    /// Target-lane front rows (m).
-    pub front: f64,
-    /// Target-lane rear rows (m).
-    pub rear: f64,
-    /// Stop rows (m).
-    pub stop: f64,
-}
-
-/// A speed plan, N + 1 samples from now.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SpeedPlan {
-    /// Displacement from now (m), s₀ = 0.
-    pub s: Vec<f64>,
-    /// Speed (m/s).
-    pub v: Vec<f64>,
-    /// Acceleration (m/s²).
-    pub a: Vec<f64>,
-    /// Gap slacks.
-    pub slacks: GapSlacks,
-}
-
 /// Optional row group (bit above the gap groups): v ≥ 0.
 const VMIN: usize = 1 << 4;
 /// Optional row group: a ≥ −brake.
@@ -202,7 +177,7 @@ pub struct LongitudinalQp {
     steps: usize,
     dt: f64,
     settings: SolverSettings,
-    instances: Vec<Option<Instance>>,
+    instances: InstanceCache<Instance>,
     active: ActiveGroups,
     stats: CallStats,
 }
@@ -211,10 +186,7 @@ impl std::fmt::Debug for LongitudinalQp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LongitudinalQp")
             .field("steps", &self.steps)
-            .field(
-                "built",
-                &self.instances.iter().filter(|i| i.is_some()).count(),
-            )
+            .field("built", &self.instances.built())
             .field("stats", &self.stats)
             .finish()
     }
@@ -242,7 +214,7 @@ impl LongitudinalQp {
             steps,
             dt,
             settings: *settings,
-            instances: (0..256).map(|_| None).collect(),
+            instances: InstanceCache::new(8),
             active: ActiveGroups::new(8),
             stats: CallStats::default(),
         };
@@ -266,11 +238,11 @@ impl LongitudinalQp {
     }
 
     fn instance(&mut self, mask: usize) -> Result<&mut Instance, QpError> {
-        if self.instances[mask].is_none() {
+        if !self.instances.contains(mask) {
             let inst = self.build(mask)?;
-            self.instances[mask] = Some(inst);
+            return Ok(self.instances.insert(mask, inst));
         }
-        Ok(self.instances[mask].as_mut().expect("built above"))
+        Ok(self.instances.get_mut(mask).expect("built"))
     }
 
     fn build(&self, mask: usize) -> Result<Instance, QpError> {

@@ -292,6 +292,46 @@ fn check_finite(what: &'static str, v: &[f64]) -> Result<(), QpError> {
     }
 }
 
+/// QP instances keyed by a mask of optional row groups (see
+/// [`crate::row_groups`]): each combination of groups is its own sparsity
+/// pattern, hence its own solver, built on first use and then updated in
+/// place every tick. The lateral and longitudinal QPs keep theirs here.
+pub struct InstanceCache<I> {
+    slots: Vec<Option<I>>,
+}
+
+impl<I> InstanceCache<I> {
+    /// An empty cache for `groups` optional groups (masks `0..2^groups`).
+    pub fn new(groups: u32) -> Self {
+        Self {
+            slots: (0..1usize << groups).map(|_| None).collect(),
+        }
+    }
+
+    /// Whether the instance of `mask` is built.
+    pub fn contains(&self, mask: usize) -> bool {
+        self.slots.get(mask).is_some_and(Option::is_some)
+    }
+
+    /// Stores the instance of `mask`.
+    ///
+    /// # Panics
+    /// If `mask` is not below `2^groups`.
+    pub fn insert(&mut self, mask: usize, instance: I) -> &mut I {
+        self.slots[mask].insert(instance)
+    }
+
+    /// The instance of `mask`, if built.
+    pub fn get_mut(&mut self, mask: usize) -> Option<&mut I> {
+        self.slots.get_mut(mask).and_then(Option::as_mut)
+    }
+
+    /// How many instances are built.
+    pub fn built(&self) -> usize {
+        self.slots.iter().filter(|s| s.is_some()).count()
+    }
+}
+
 /// Figures of the last solve.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct QpStats {

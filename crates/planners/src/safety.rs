@@ -36,9 +36,9 @@
 //! [`SafetyConfig::release_ticks`] consecutive ticks. Every tick on which
 //! it replaces a plan is recorded as an [`Intervention`] with its reason.
 
-use crate::baselines::lane_path::{LanePath, LateralBlend, braking_profile, trajectory_along};
-use crate::command::PlannerStatus;
 use crate::input::{Plan, PlanningInput};
+use crate::lane_path::{LanePath, LateralBlend, braking_profile, trajectory_along};
+use point_sim::behaviour::PlannerStatus;
 use point_sim::{DT, OrientedBox, Pose, TrackedAgent, Trajectory, TrajectoryPoint};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

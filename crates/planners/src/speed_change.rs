@@ -24,11 +24,10 @@
 //! Parameters that are not finite positive numbers fall back to the
 //! configured defaults.
 
-use crate::command::PlannerStatus;
-use crate::lane_keep::{self, speed_or};
+use crate::in_lane::{self, Core, speed_or};
 use crate::mpc::Profile;
-use crate::stack::Core;
 use crate::{Plan, PlanInfo, PlanningInput};
+use point_sim::behaviour::PlannerStatus;
 use point_sim::{LaneId, Pose, Vec2};
 
 /// Share of the acceleration bound the Accelerate ramp uses.
@@ -78,14 +77,14 @@ impl SpeedChange {
             .max(start.min(limit));
         let lon = *core.mpc.longitudinal_config();
         let accel = rate_or(accel, core.cfg.default_accel, lon.max_accel);
-        let mut req = lane_keep::keep_request(core, goal, lon.headway);
+        let mut req = in_lane::keep_request(core, goal, lon.headway);
         // The ramp runs a little under the bound, so the optimum does not sit
         // exactly on the a ≤ a_max rows (which slows the solver down).
         req.profile = Profile::Ramp {
             rate: accel * RAMP_SHARE,
         };
         req.accel = accel;
-        let motion = lane_keep::plan_in_lane(core, input, lane, req, None, &mut info);
+        let motion = in_lane::plan_in_lane(core, input, lane, req, None, &mut info);
         let tol = core.cfg.speed_tolerance;
         let v = input.observation.ego.v;
         if v >= goal - tol {
@@ -131,7 +130,7 @@ impl SpeedChange {
         let lon = *core.mpc.longitudinal_config();
         let decel = rate_or(decel, core.cfg.default_decel, lon.max_brake);
         let ego = &input.observation.ego;
-        let mut req = lane_keep::keep_request(core, goal, lon.headway);
+        let mut req = in_lane::keep_request(core, goal, lon.headway);
         req.profile = Profile::Ramp { rate: decel };
         let mut remaining = None;
         if let Some(p) = stop_at.filter(|p| p.x.is_finite() && p.y.is_finite()) {
@@ -155,7 +154,7 @@ impl SpeedChange {
                 info.note = Some(format!("stop point already passed by {:.1} m", -dist));
             }
         }
-        let motion = lane_keep::plan_in_lane(core, input, lane, req, None, &mut info);
+        let motion = in_lane::plan_in_lane(core, input, lane, req, None, &mut info);
         let cfg = &core.cfg;
         let v = ego.v;
         let reached = match remaining {

@@ -2,7 +2,33 @@
 //! target, the approach to a stop point, curve-speed caps, the fastest
 //! jerk-limited braking, and the fallback profile used when a QP fails.
 
-use crate::longitudinal::{GapSlacks, SpeedPlan};
+use serde::{Deserialize, Serialize};
+
+/// Slacks of the gap-row groups; 0 when met or absent.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct GapSlacks {
+    /// Own-lane leader rows (m).
+    pub lead: f64,
+    /// Target-lane front rows (m).
+    pub front: f64,
+    /// Target-lane rear rows (m).
+    pub rear: f64,
+    /// Stop rows (m).
+    pub stop: f64,
+}
+
+/// A speed plan, N + 1 samples from now.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedPlan {
+    /// Displacement from now (m), s₀ = 0.
+    pub s: Vec<f64>,
+    /// Speed (m/s).
+    pub v: Vec<f64>,
+    /// Acceleration (m/s²).
+    pub a: Vec<f64>,
+    /// Gap slacks.
+    pub slacks: GapSlacks,
+}
 
 /// v_ref,ₖ for k = 1..N: from `v0` towards `target` at `rate` m/s²,
 /// `v_ref,ₖ = v0 + sign(target − v0)·min(rate·tₖ, |target − v0|)`.

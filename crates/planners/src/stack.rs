@@ -12,65 +12,17 @@
 //! the map, or the configuration was rejected, the plan is a straight
 //! jerk-limited stop with status Blocked and the reason in the note.
 
-use crate::command::{PlannerCommand, PlannerStatus};
 use crate::config::{ConfigError, PlannerConfig};
+use crate::in_lane::Core;
 use crate::lane_change::{ChangePhase, LaneChange};
-use crate::mpc::{Horizon, Mpc};
-use crate::reference::{ReferenceCache, ReferencePath};
 use crate::speed_change::SpeedChange;
-use crate::{Plan, PlanInfo, PlanningInput, fallback, lane_keep};
+use crate::{Plan, PlanInfo, PlanningInput, fallback, keep_lane};
+use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 use point_sim::{LaneId, LaneSlot};
-use std::sync::Arc;
-
-/// The QPs, the reference-path cache and the configuration, shared by the
-/// five planners.
-#[derive(Debug)]
-pub(crate) struct Core {
-    pub(crate) mpc: Mpc,
-    pub(crate) refs: ReferenceCache,
-    pub(crate) cfg: PlannerConfig,
-}
-
-impl Core {
-    fn new(cfg: PlannerConfig) -> Result<Self, ConfigError> {
-        cfg.validate()?;
-        let mpc = Mpc::new(
-            Horizon {
-                steps: cfg.steps,
-                dt: cfg.dt,
-                substeps: cfg.substeps,
-            },
-            cfg.lateral,
-            cfg.longitudinal,
-            &cfg.solver,
-            cfg.curve_lateral_accel,
-            cfg.fallback_decel,
-            cfg.stitching,
-        )?;
-        Ok(Self {
-            mpc,
-            refs: ReferenceCache::default(),
-            cfg,
-        })
-    }
-
-    /// How far ahead a reference path must reach (m): the horizon at a
-    /// generous 40 m/s, plus a margin.
-    fn lookahead(&self) -> f64 {
-        40.0 * self.cfg.horizon_seconds() + 30.0
-    }
-
-    /// The reference path of `lane` (cached).
-    pub(crate) fn path(&mut self, input: &PlanningInput<'_>, lane: LaneId) -> Arc<ReferencePath> {
-        let s_hint = input.scene.ego.frenet.s;
-        let ahead = self.lookahead();
-        self.refs.get(input.map, lane, input.route, s_hint, ahead)
-    }
-}
 
 #[derive(Debug, Clone)]
 enum Episode {
-    LaneKeep,
+    KeepLane,
     Change(LaneChange),
     Speed(SpeedChange),
 }
@@ -172,7 +124,7 @@ impl PlannerStack {
             .is_some_and(|(c, _)| same_command(c, cmd));
         if !same {
             let episode = match cmd {
-                PlannerCommand::LaneKeep { .. } => Episode::LaneKeep,
+                PlannerCommand::KeepLane { .. } => Episode::KeepLane,
                 PlannerCommand::ChangeLeft { .. } => {
                     Episode::Change(LaneChange::new(LaneSlot::Left))
                 }
@@ -218,12 +170,12 @@ impl PlannerStack {
         let (_, episode) = self.active.as_mut().expect("set above");
         match (cmd, episode) {
             (
-                PlannerCommand::LaneKeep {
+                PlannerCommand::KeepLane {
                     target_speed,
                     headway,
                 },
                 _,
-            ) => lane_keep::plan(core, input, lane, *target_speed, *headway),
+            ) => keep_lane::plan(core, input, lane, *target_speed, *headway),
             (
                 PlannerCommand::ChangeLeft { target_speed }
                 | PlannerCommand::ChangeRight { target_speed },
@@ -266,11 +218,11 @@ fn same_command(a: &PlannerCommand, b: &PlannerCommand) -> bool {
     use PlannerCommand as C;
     match (a, b) {
         (
-            C::LaneKeep {
+            C::KeepLane {
                 target_speed: t1,
                 headway: h1,
             },
-            C::LaneKeep {
+            C::KeepLane {
                 target_speed: t2,
                 headway: h2,
             },

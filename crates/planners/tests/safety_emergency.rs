@@ -4,10 +4,8 @@
 //! intervention is recorded with its reason.
 
 use point_controller::{LqrConfig, LqrTracker};
-use point_planners::baselines::lane_path::{
-    LanePath, LateralBlend, ProfilePoint, trajectory_along,
-};
 use point_planners::closed_loop::{self, RunLog};
+use point_planners::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
 use point_planners::safety::{InterventionReason, SafetyConfig, SafetyLayer};
 use point_planners::{EgoPlanner, Plan, PlanInfo, PlannerStatus, PlanningInput};
 use point_sim::lane_graph::straight_road;

@@ -2,7 +2,7 @@
 //! behind, catches a low TTC and invalid plans, and releases only after the
 //! danger has been clear for `release_ticks` ticks.
 
-use point_planners::baselines::lane_path::{
+use point_planners::lane_path::{
     LanePath, LateralBlend, ProfilePoint, braking_profile, trajectory_along,
 };
 use point_planners::safety::{InterventionReason, SafetyConfig, SafetyLayer};

@@ -7,7 +7,7 @@
 //! serialize (as `null` when absent), which is what the strict JSON Schema
 //! of [`crate::schema`] demands.
 
-use point_planners::{PlannerKind, PlannerStatus};
+pub use point_sim::behaviour::{Behaviour, PlannerStatus};
 use point_sim::{LaneSlot, Side};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -43,76 +43,6 @@ pub struct Schedule {
     /// A short rationale, kept for the trace.
     #[serde(default)]
     pub rationale: String,
-}
-
-/// One of the five behaviours, each realized by one planner.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum Behaviour {
-    /// Follow the current lane.
-    KeepLane,
-    /// Change one lane to the left.
-    ChangeLeft,
-    /// Change one lane to the right.
-    ChangeRight,
-    /// Speed up in lane.
-    Accelerate,
-    /// Slow down or stop in lane.
-    Decelerate,
-}
-
-impl Behaviour {
-    /// All five, in a fixed order.
-    pub const ALL: [Behaviour; 5] = [
-        Behaviour::KeepLane,
-        Behaviour::ChangeLeft,
-        Behaviour::ChangeRight,
-        Behaviour::Accelerate,
-        Behaviour::Decelerate,
-    ];
-
-    /// The snake_case name used in JSON and text.
-    pub fn name(self) -> &'static str {
-        self.planner().name()
-    }
-
-    /// The planner that realizes this behaviour.
-    pub fn planner(self) -> PlannerKind {
-        match self {
-            Behaviour::KeepLane => PlannerKind::LaneKeep,
-            Behaviour::ChangeLeft => PlannerKind::ChangeLeft,
-            Behaviour::ChangeRight => PlannerKind::ChangeRight,
-            Behaviour::Accelerate => PlannerKind::Accelerate,
-            Behaviour::Decelerate => PlannerKind::Decelerate,
-        }
-    }
-
-    /// The behaviour a planner realizes.
-    pub fn of_planner(kind: PlannerKind) -> Behaviour {
-        match kind {
-            PlannerKind::LaneKeep => Behaviour::KeepLane,
-            PlannerKind::ChangeLeft => Behaviour::ChangeLeft,
-            PlannerKind::ChangeRight => Behaviour::ChangeRight,
-            PlannerKind::Accelerate => Behaviour::Accelerate,
-            PlannerKind::Decelerate => Behaviour::Decelerate,
-        }
-    }
-
-    /// Parses a snake_case name.
-    pub fn from_name(name: &str) -> Option<Behaviour> {
-        Behaviour::ALL.into_iter().find(|b| b.name() == name)
-    }
-
-    /// Lane-index change of a completed behaviour: +1 left, -1 right.
-    pub fn lane_delta(self) -> i64 {
-        match self {
-            Behaviour::ChangeLeft => 1,
-            Behaviour::ChangeRight => -1,
-            _ => 0,
-        }
-    }
 }
 
 /// One step: a planner call with its triggers.
@@ -363,7 +293,7 @@ pub enum Predicate {
     /// true on the tick a planner starts).
     PlannerIs {
         /// The status.
-        status: Status,
+        status: PlannerStatus,
     },
 }
 
@@ -507,29 +437,6 @@ pub enum LaneRef {
         /// The index.
         index: u32,
     },
-}
-
-/// A planner status, as seen by triggers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// Executing.
-    Running,
-    /// Cannot proceed safely now (e.g. no gap); keeps lane meanwhile.
-    Blocked,
-    /// Goal reached.
-    Done,
-}
-
-impl Status {
-    /// The planners' status type.
-    pub fn planner_status(self) -> PlannerStatus {
-        match self {
-            Status::Running => PlannerStatus::Running,
-            Status::Blocked => PlannerStatus::Blocked,
-            Status::Done => PlannerStatus::Done,
-        }
-    }
 }
 
 /// A vehicle slot around the ego, resolved from the scene graph.

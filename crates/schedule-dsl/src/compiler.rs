@@ -47,7 +47,7 @@ fn q(value: f64, unit: Unit) -> Quantity {
 
 fn done_status() -> Predicate {
     Predicate::PlannerIs {
-        status: Status::Done,
+        status: PlannerStatus::Done,
     }
 }
 

@@ -8,8 +8,8 @@
 
 use crate::ast::*;
 use crate::syntax::printer;
-use point_planners::PlannerStatus;
 use point_sim::SceneGraph;
+use point_sim::behaviour::PlannerStatus;
 use point_sim::scene_graph::{Side, VehicleRelation};
 use serde::Serialize;
 
@@ -155,7 +155,7 @@ impl<'a> Env<'a> {
                 LaneRef::Start => self.lane_is(self.start_lane.map(|l| l as i64)),
                 LaneRef::Index { index } => self.lane_is(Some(*index as i64)),
             },
-            Predicate::PlannerIs { status } => self.status == Some(status.planner_status()),
+            Predicate::PlannerIs { status } => self.status == Some(*status),
         }
     }
 

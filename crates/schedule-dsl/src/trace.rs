@@ -3,7 +3,7 @@
 
 use crate::ast::{GuardAction, OnTimeout};
 use crate::eval::{AtomValue, Captured};
-use point_planners::{PlannerCommand, PlannerStatus};
+use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 use serde::Serialize;
 
 /// Which kind of phase emitted a command.

@@ -6,10 +6,10 @@
 mod common;
 
 use common::{example_context, scene, schedules_dir, vehicle};
-use point_planners::{PlannerCommand, PlannerStatus};
 use point_schedule_dsl::trace::{EnterReason, LeaveReason, LoopEnd, Outcome, Phase, TraceEvent};
 use point_schedule_dsl::{CheckedSchedule, Context, Document, ScheduleRunner, Trace, syntax};
 use point_sim::SceneGraph;
+use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 
 fn runner(text: &str, ctx: &Context) -> ScheduleRunner {
     let s = syntax::parse(text).unwrap_or_else(|e| panic!("{e}")).0;
@@ -57,7 +57,7 @@ step a {
 }
 "#;
 
-const A_CMD: PlannerCommand = PlannerCommand::LaneKeep {
+const A_CMD: PlannerCommand = PlannerCommand::KeepLane {
     target_speed: Some(25.0),
     headway: None,
 };
@@ -394,13 +394,13 @@ step b {
         .enumerate()
         .map(|(k, st)| r.tick(&scene(k as u32, 1, 3, 15.0), *st, None))
         .collect();
-    let b = PlannerCommand::LaneKeep {
+    let b = PlannerCommand::KeepLane {
         target_speed: Some(10.0),
         headway: None,
     };
     assert_eq!(
         cmds[1],
-        PlannerCommand::LaneKeep {
+        PlannerCommand::KeepLane {
             target_speed: Some(20.0),
             headway: None
         }
@@ -484,7 +484,7 @@ fn interventions_are_traced() {
 
 #[test]
 fn lane_keeping_runner_emits_the_fallback() {
-    let mut r = ScheduleRunner::lane_keeping().unwrap();
+    let mut r = ScheduleRunner::keep_lane().unwrap();
     for k in 0..3 {
         assert_eq!(
             r.tick(&scene(k, 0, 1, 10.0), None, None),
@@ -541,7 +541,7 @@ impl Road {
                 decel,
                 ..
             } => (target_speed, decel),
-            PlannerCommand::LaneKeep { target_speed, .. } => (target_speed.unwrap_or(30.0), 1.0),
+            PlannerCommand::KeepLane { target_speed, .. } => (target_speed.unwrap_or(30.0), 1.0),
             PlannerCommand::ChangeLeft { target_speed }
             | PlannerCommand::ChangeRight { target_speed } => {
                 (target_speed.unwrap_or(self.ego_v), 1.0)

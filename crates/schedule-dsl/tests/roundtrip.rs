@@ -80,9 +80,9 @@ fn atom() -> impl Strategy<Value = Predicate> {
         Just(CmpOp::Ge)
     ];
     let status = prop_oneof![
-        Just(Status::Running),
-        Just(Status::Blocked),
-        Just(Status::Done)
+        Just(PlannerStatus::Running),
+        Just(PlannerStatus::Blocked),
+        Just(PlannerStatus::Done)
     ];
     let lane_ref = prop_oneof![
         Just(LaneRef::Target),

@@ -1,12 +1,27 @@
 //! Oriented-box collision queries, backed by parry2d (f64).
 //!
 //! parry2d uses glam types, so this module is the only place that converts
-//! our [`OrientedBox`] into parry's `Pose` and `Cuboid`.
+//! our [`OrientedBox`] into parry's `Pose` and `Cuboid`. It also gives
+//! [`OrientedBox`] its collision methods, so that the geometry module needs
+//! nothing from this one.
 
 use crate::geometry::OrientedBox;
 use parry2d_f64::math::{Pose as PPose, Vector as PVec};
 use parry2d_f64::query;
 use parry2d_f64::shape::Cuboid;
+
+impl OrientedBox {
+    /// Whether two boxes overlap (touching counts), by the separating-axis test
+    /// in parry2d.
+    pub fn intersects(&self, other: &OrientedBox) -> bool {
+        boxes_intersect(self, other)
+    }
+
+    /// Euclidean distance between the two boxes (0 when they overlap).
+    pub fn distance(&self, other: &OrientedBox) -> f64 {
+        box_distance(self, other)
+    }
+}
 
 fn to_parry(b: &OrientedBox) -> (PPose, Cuboid) {
     let pose = PPose::new(PVec::new(b.center.x, b.center.y), b.center.heading);

@@ -83,17 +83,6 @@ impl OrientedBox {
         let l = self.center.left() * (self.width / 2.0);
         [c + f + l, c - f + l, c - f - l, c + f - l]
     }
-
-    /// Whether two boxes overlap (touching counts), by the separating-axis test
-    /// in parry2d.
-    pub fn intersects(&self, other: &OrientedBox) -> bool {
-        crate::collision::boxes_intersect(self, other)
-    }
-
-    /// Euclidean distance between the two boxes (0 when they overlap).
-    pub fn distance(&self, other: &OrientedBox) -> f64 {
-        crate::collision::box_distance(self, other)
-    }
 }
 
 /// A simple polygon given by its vertices in order (either winding).

@@ -47,11 +47,9 @@
 //! tracker follows, like every planner.
 
 use point_controller::{LqrConfig, LqrTracker};
-use point_planners::baselines::lane_path::{
-    LanePath, LateralBlend, ProfilePoint, trajectory_along,
-};
 use point_planners::baselines::{IdmPlanner, LogReplay};
 use point_planners::closed_loop::ClosedLoop;
+use point_planners::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
 use point_planners::{EgoPlanner, Plan, PlanInfo, PlannerStatus, PlanningInput};
 use point_schedule_dsl::ast::Behaviour;
 use point_schedule_dsl::intent::IntentSpec;

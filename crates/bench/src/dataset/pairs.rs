@@ -194,8 +194,10 @@ pub struct Pair {
     pub intents: Vec<Intent>,
     /// The instruction's parameters.
     pub params: Params,
-    /// The label: the behaviour sequence.
-    #[serde(rename = "behaviors")]
+    /// The label: the behaviour sequence. Pair files written before the
+    /// key was `behaviours` spell it `behaviors`; [`super::splits::parse_pairs`]
+    /// still reads them, with a warning.
+    #[serde(alias = "behaviors")]
     pub behaviours: Vec<Behaviour>,
     /// Tags.
     pub tags: PairTags,
@@ -210,7 +212,7 @@ pub struct Pair {
 
 /// What a method may know of a pair: the instruction and where it is
 /// given, never its label. The runner hands methods this view; only the
-/// evaluator and the oracle backend (through [`crate::llm_spec::SealedLabel`])
+/// evaluator and the oracle backend (through [`crate::backends::SealedLabel`])
 /// reach the label.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PairView {

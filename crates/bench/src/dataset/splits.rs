@@ -87,8 +87,13 @@ impl std::str::FromStr for Split {
 }
 
 /// Parses `pairs.jsonl` text; `origin` names the file in errors.
+///
+/// The label's key is `behaviours`; the older spelling `behaviors` is
+/// still read, with one warning per file on stderr (a line holding both
+/// spellings is an error, never a silent choice).
 pub fn parse_pairs(text: &str, origin: &str) -> Result<Vec<Pair>, DatasetError> {
-    text.lines()
+    let pairs = text
+        .lines()
         .enumerate()
         .map(|(k, line)| {
             serde_json::from_str::<Pair>(line).map_err(|e| DatasetError::Parse {
@@ -97,7 +102,23 @@ pub fn parse_pairs(text: &str, origin: &str) -> Result<Vec<Pair>, DatasetError> 
                 message: e.to_string(),
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(k) = legacy_label_key_line(text) {
+        eprintln!(
+            "warning: {origin}:{k}: the key `behaviors` is the old spelling of `behaviours`; it is read for now, rewrite the file with `behaviours`"
+        );
+    }
+    Ok(pairs)
+}
+
+/// The first line (1-based) whose pair spells its label key `behaviors`.
+pub fn legacy_label_key_line(text: &str) -> Option<usize> {
+    text.lines()
+        .position(|line| {
+            serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(line)
+                .is_ok_and(|m| m.contains_key("behaviors"))
+        })
+        .map(|k| k + 1)
 }
 
 fn read(path: &Path) -> Result<String, DatasetError> {
@@ -194,4 +215,50 @@ pub fn split_text(ids: &[String]) -> String {
         out.push('\n');
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first committed pair line.
+    fn first_line() -> &'static str {
+        include_str!("../../../../data/point/pairs.jsonl")
+            .lines()
+            .next()
+            .unwrap()
+    }
+
+    #[test]
+    fn the_old_label_key_is_read_and_reported_and_both_keys_are_an_error() {
+        let line = first_line();
+        assert!(line.contains("\"behaviours\":"));
+        let new = parse_pairs(line, "pairs.jsonl").unwrap();
+        assert_eq!(legacy_label_key_line(line), None);
+
+        let old_line = line.replace("\"behaviours\":", "\"behaviors\":");
+        let old = parse_pairs(&format!("{line}\n{old_line}"), "pairs.jsonl").unwrap();
+        assert_eq!(old[1].behaviours, new[0].behaviours);
+        assert_eq!(old[1], new[0]);
+        assert_eq!(
+            legacy_label_key_line(&format!("{line}\n{old_line}")),
+            Some(2)
+        );
+
+        // Both spellings on one line: an error naming the line, not a choice.
+        let labels = &line[line.find("\"behaviours\":").unwrap()..];
+        let value = &labels[..labels.find(']').unwrap() + 1];
+        let both = line.replacen(
+            value,
+            &format!("{value},{}", value.replace("behaviours", "behaviors")),
+            1,
+        );
+        match parse_pairs(&both, "pairs.jsonl") {
+            Err(DatasetError::Parse { line, message, .. }) => {
+                assert_eq!(line, 1);
+                assert!(message.contains("duplicate field"), "{message}");
+            }
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
 }

@@ -8,11 +8,11 @@
 //! benchmark asks for the limit). The leader is forecast at constant speed
 //! over the horizon, and the IDM is integrated at 0.1 s over 8 s.
 
-use super::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
-use crate::command::PlannerStatus;
 use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
+use crate::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
 use crate::safety::emergency_trajectory;
 use point_sim::DT;
+use point_sim::behaviour::PlannerStatus;
 use point_sim::idm::IdmParams;
 use serde::{Deserialize, Serialize};
 

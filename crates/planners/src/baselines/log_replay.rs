@@ -4,9 +4,9 @@
 //! the last expert state is extrapolated at constant velocity, and the
 //! status turns `Done`.
 
-use crate::command::PlannerStatus;
 use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
 use crate::safety::emergency_trajectory;
+use point_sim::behaviour::PlannerStatus;
 use point_sim::geometry::wrap_angle;
 use point_sim::{DT, Trajectory, TrajectoryPoint};
 

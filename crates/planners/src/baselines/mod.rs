@@ -8,17 +8,16 @@
 //! - [`SinglePlanner`]: one of the five MPC planners with a fixed command
 //!   for the whole scenario (the paper's ablations).
 //!
-//! [`lane_path`] holds the reference path and trajectory helpers they share
+//! [`crate::lane_path`] holds the reference path and trajectory helpers they share
 //! with the safety layer.
 
 pub mod idm;
-pub mod lane_path;
 pub mod log_replay;
 pub mod pdm_closed;
 pub mod single;
 
+pub use crate::lane_path::LanePath;
 pub use idm::{IdmPlanner, IdmPlannerConfig};
-pub use lane_path::LanePath;
 pub use log_replay::LogReplay;
 pub use pdm_closed::{PdmClosed, PdmConfig, PdmEvaluation, Proposal, ProposalScore};
 pub use single::SinglePlanner;

@@ -43,10 +43,13 @@
 //!    comfort bound).
 //!
 //! **Deliberate differences** from tuplan_garage: agents are forecast at
-//! 0.1 s (tuplan_garage: 0.2 s), the path is rebuilt each tick from the
+//! 0.1 s (tuplan_garage: 0.2 s; [`PdmConfig::forecast_steps`] = 2 gives
+//! its sampling), the path is rebuilt each tick from the
 //! current lane and its successors (tuplan_garage fixes a route by
 //! Dijkstra at the start and treats the path's end as a stopped leader),
-//! the output trajectory is the 4 s proposal (tuplan_garage: 8 s), and
+//! the output trajectory is the 4 s proposal (tuplan_garage extends it to
+//! 8 s; [`PdmConfig::horizon`] sets both, and the tracker only reads the
+//! first second), and
 //! driving direction is scored by backward travel (tuplan_garage: distance
 //! driven off the route lanes). Our scenarios have no route graph to
 //! search, so the first two would change nothing on them.
@@ -89,19 +92,19 @@
 //!   to rest `min_gap` (1 m) before it. A point too close to stop
 //!   comfortably, or already passed, is ignored rather than braked for.
 
-use super::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
-use crate::command::PlannerStatus;
 use crate::input::{EgoPlanner, Plan, PlanInfo, PlanningInput};
+use crate::lane_path::{LanePath, LateralBlend, ProfilePoint, trajectory_along};
 use crate::safety::{emergency_trajectory, forecast_box};
 use point_controller::{LqrConfig, LqrTracker};
+use point_sim::behaviour::PlannerStatus;
 use point_sim::idm::IdmParams;
 use point_sim::metrics::comfort::{ComfortDefinition, nuplan_signals_of, report_of};
 use point_sim::metrics::lane_occupancy::{box_in_one_lane, in_intersection};
 use point_sim::metrics::no_ego_at_fault_collisions::collision_type;
 use point_sim::metrics::time_to_collision::{EGO_STOPPED_SPEED as TTC_STOPPED_SPEED, is_relevant};
 use point_sim::{
-    AgentKind, DT, EgoState, KinematicBicycle, LaneGraph, LaneId, OrientedBox, Pose, Trajectory,
-    Vec2,
+    AgentKind, DT, EgoState, KinematicBicycle, LaneGraph, LaneId, OrientedBox, Pose, TrackedAgent,
+    Trajectory, Vec2,
 };
 use serde::{Deserialize, Serialize};
 
@@ -151,6 +154,11 @@ pub struct PdmConfig {
     /// Agents farther than this from the ego are not observed (m).
     /// Default 50.
     pub observation_radius: f64,
+    /// Agents' forecast boxes are computed every this many 0.1 s steps and
+    /// held in between (tuplan_garage's `observation_sample_res`, which is
+    /// 2). Default 1: a forecast at every step costs little here, and a box
+    /// held for 0.2 s misses contacts that start between samples.
+    pub forecast_steps: usize,
     /// Weight of the preferred-lane term when [`ScoreModifiers`] set a
     /// preferred lane. Default 5.
     pub lane_weight: f64,
@@ -218,6 +226,7 @@ impl Default for PdmConfig {
             proposal_max_decel: 3.0,
             gap_floor: 1.0,
             observation_radius: 50.0,
+            forecast_steps: 1,
             lane_weight: 5.0,
             yield_weight: 5.0,
             lane_change_time: 4.0,
@@ -372,6 +381,7 @@ impl PdmClosed {
             .map(|p| (p / DT).round().max(0.0) as usize)
             .collect();
         let n_boxes = n + probe_steps.iter().copied().max().unwrap_or(0);
+        let sample = cfg.forecast_steps.max(1);
         let v_max = input.scene.speed_limit.max(ego.v);
         let path = LanePath::for_ego(input, v_max * cfg.horizon + 60.0)?;
         let f = path.project(&ego.pose);
@@ -386,9 +396,7 @@ impl PdmClosed {
                 Near {
                     id: a.id,
                     kind: a.kind,
-                    boxes: (0..=n_boxes)
-                        .map(|k| forecast_box(a, 0.0, k as f64 * DT))
-                        .collect(),
+                    boxes: forecast_boxes(a, n_boxes, sample),
                     s0: fa.s,
                     d0: fa.d,
                     vs: a.v * fa.heading_error.cos(),
@@ -644,6 +652,7 @@ impl PdmClosed {
         // Each track counts once, classified at its first contact, and is
         // left out of the TTC from then on.
         let mut touched = vec![false; near.len()];
+        let mut relevant = vec![false; near.len()];
         for (k, st) in states.iter().enumerate() {
             let ego_box = st.bounding_box(veh);
             let one_lane = box_in_one_lane(map, &ego_box);
@@ -673,6 +682,11 @@ impl PdmClosed {
             }
             if ttc > 0.0 && st.v > TTC_STOPPED_SPEED {
                 let lateral_too = !one_lane || in_intersection(map, st.pose.position());
+                // Relevance depends on the step, not on the probe.
+                for (i, a) in near.iter().enumerate() {
+                    relevant[i] = !touched[i]
+                        && is_relevant(&st.pose, a.boxes[k].center.position(), lateral_too);
+                }
                 'probe: for &j in probe_steps {
                     let ahead = OrientedBox::new(
                         ego_box.center.advanced(st.v * j as f64 * DT),
@@ -680,13 +694,11 @@ impl PdmClosed {
                         ego_box.width,
                     );
                     for (i, a) in near.iter().enumerate() {
-                        if touched[i] {
+                        if !relevant[i] {
                             continue;
                         }
                         let other = &a.boxes[(k + j).min(a.boxes.len() - 1)];
-                        if is_relevant(&st.pose, a.boxes[k].center.position(), lateral_too)
-                            && ahead.intersects(other)
-                        {
+                        if ahead.intersects(other) {
                             ttc = 0.0;
                             break 'probe;
                         }
@@ -734,6 +746,15 @@ impl PdmClosed {
             total: 0.0,
         }
     }
+}
+
+/// An agent's constant-velocity boxes at steps `0..=n`, computed every
+/// `sample` steps and held in between (the box at step `k` is the one at
+/// `k − k mod sample`).
+fn forecast_boxes(agent: &TrackedAgent, n: usize, sample: usize) -> Vec<OrientedBox> {
+    (0..=n)
+        .map(|k| forecast_box(agent, 0.0, (k - k % sample) as f64 * DT))
+        .collect()
 }
 
 /// The lane `k` neighbours to the left (`k > 0`) or right (`k < 0`) of
@@ -827,8 +848,7 @@ mod tests {
     use point_sim::lane_graph::straight_road;
     use point_sim::scenario::FORMAT_VERSION;
     use point_sim::{
-        EgoSpec, History, Observation, Scenario, SceneGraph, Simulation, TrackedAgent, TrafficMode,
-        VehicleParams,
+        EgoSpec, History, Observation, Scenario, SceneGraph, Simulation, TrafficMode, VehicleParams,
     };
     use std::collections::BTreeMap;
     use std::sync::Arc;
@@ -1173,5 +1193,24 @@ mod tests {
             change.score.yielding
         );
         assert!((eval.proposals[eval.best].offset - LANE_W).abs() < 1e-6);
+    }
+
+    #[test]
+    fn forecasts_are_sampled_every_forecast_steps_and_held_between() {
+        // A car at 10 m/s moves 1 m per 0.1 s step. Sampled every step, the
+        // box at step k is k m ahead; sampled every 2 steps (tuplan_garage's
+        // resolution), steps 2j and 2j + 1 share the box 2j m ahead.
+        let car = car_ahead(1, 20.0, 10.0);
+        let x0 = car.pose.x;
+        let every = forecast_boxes(&car, 5, 1);
+        let pairs = forecast_boxes(&car, 5, 2);
+        assert_eq!(every.len(), 6);
+        for (k, b) in every.iter().enumerate() {
+            assert!((b.center.x - (x0 + k as f64)).abs() < 1e-9, "step {k}");
+        }
+        let held: Vec<f64> = pairs.iter().map(|b| b.center.x - x0).collect();
+        for (got, want) in held.iter().zip([0.0, 0.0, 2.0, 2.0, 4.0, 4.0]) {
+            assert!((got - want).abs() < 1e-9, "{held:?}");
+        }
     }
 }

@@ -2,10 +2,10 @@
 //! scenario, through [`PlannerStack`]: the paper's ablations (e.g. "always
 //! keep lane", "always change left").
 
-use crate::command::PlannerCommand;
 use crate::config::PlannerConfig;
 use crate::input::{EgoPlanner, Plan, PlanningInput};
 use crate::stack::PlannerStack;
+use point_sim::behaviour::PlannerCommand;
 
 /// A fixed-command planner.
 #[derive(Debug)]
@@ -37,7 +37,7 @@ impl SinglePlanner {
 impl EgoPlanner for SinglePlanner {
     /// `single_<planner>`, e.g. `single_change_left`.
     fn name(&self) -> String {
-        format!("single_{}", self.command.kind().name())
+        format!("single_{}", self.command.behaviour().name())
     }
 
     fn plan(&mut self, input: &PlanningInput<'_>) -> Plan {

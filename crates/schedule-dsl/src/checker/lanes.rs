@@ -31,7 +31,7 @@ pub(crate) fn implies_change(done: &Predicate) -> bool {
             lane: LaneRef::Target,
         }
         | Predicate::PlannerIs {
-            status: Status::Done,
+            status: PlannerStatus::Done,
         } => true,
         Predicate::All { args } => args.iter().any(implies_change),
         Predicate::Any { args } => !args.is_empty() && args.iter().all(implies_change),

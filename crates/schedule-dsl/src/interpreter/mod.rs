@@ -17,8 +17,8 @@ mod tasks;
 use crate::checker::CheckedSchedule;
 use crate::context::Context;
 use crate::trace::{Phase, TickRecord, Trace, TraceEvent};
-use point_planners::{PlannerCommand, PlannerStatus};
 use point_sim::SceneGraph;
+use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 use std::sync::Arc;
 use tasks::{Msg, Shared, Tick};
 use tokio::sync::{mpsc, watch};
@@ -61,7 +61,7 @@ impl ScheduleRunner {
 
     /// A runner without steps: plain lane keeping, e.g. when a schedule
     /// was rejected.
-    pub fn lane_keeping() -> Result<ScheduleRunner, RunnerError> {
+    pub fn keep_lane() -> Result<ScheduleRunner, RunnerError> {
         let empty = crate::ast::Schedule {
             version: crate::ast::VERSION,
             behaviours: Vec::new(),

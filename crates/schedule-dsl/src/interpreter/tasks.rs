@@ -10,8 +10,8 @@ use crate::context::Context;
 use crate::eval::{AtomValue, Captured, Env};
 use crate::trace::{EnterReason, LeaveReason, LoopEnd, Outcome, Phase, TraceEvent};
 use crate::trigger::{Trigger, timed_out};
-use point_planners::{PlannerCommand, PlannerStatus};
 use point_sim::SceneGraph;
+use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 use std::collections::HashMap;
 use std::sync::Arc;
 use tokio::sync::{mpsc, watch};
@@ -77,7 +77,7 @@ pub fn command(call: &PlannerCall, ctx: &Context) -> PlannerCommand {
         PlannerCall::KeepLane {
             target_speed,
             headway,
-        } => PlannerCommand::LaneKeep {
+        } => PlannerCommand::KeepLane {
             target_speed: *target_speed,
             headway: *headway,
         },

@@ -773,11 +773,11 @@ impl Parser {
                         let status = p.paren(|p| {
                             p.node("status", |p| {
                                 if p.eat_kw("running") {
-                                    Ok(Status::Running)
+                                    Ok(PlannerStatus::Running)
                                 } else if p.eat_kw("blocked") {
-                                    Ok(Status::Blocked)
+                                    Ok(PlannerStatus::Blocked)
                                 } else if p.eat_kw("done") {
-                                    Ok(Status::Done)
+                                    Ok(PlannerStatus::Done)
                                 } else {
                                     Err(p.unexpected("`running`, `blocked` or `done`", ""))
                                 }

@@ -191,9 +191,9 @@ pub fn predicate(p: &Predicate) -> String {
         Predicate::PlannerIs { status } => format!(
             "planner_is({})",
             match status {
-                Status::Running => "running",
-                Status::Blocked => "blocked",
-                Status::Done => "done",
+                PlannerStatus::Running => "running",
+                PlannerStatus::Blocked => "blocked",
+                PlannerStatus::Done => "done",
             }
         ),
     }

@@ -17,6 +17,9 @@
 //! degree is zero.
 
 use nalgebra::{DMatrix, DVector};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::Rc;
 
 /// Applies the filter to `y`, sampled every `delta` seconds.
 pub fn savgol(y: &[f64], window: usize, poly: usize, deriv: usize, delta: f64) -> Vec<f64> {
@@ -31,35 +34,74 @@ pub fn savgol(y: &[f64], window: usize, poly: usize, deriv: usize, delta: f64) -
     }
     let half = w / 2;
     let scale = factorial(deriv) / delta.powi(deriv as i32);
+    // The fit is linear in the samples, so each output is a dot product of
+    // a window with weights that depend only on where in the window the
+    // polynomial is evaluated: at sample t0 = 0..w near the ends, or at the
+    // interior point. Each set is solved once per call, when first needed.
+    let interior = if w % 2 == 1 {
+        half as f64
+    } else {
+        half as f64 - 0.5
+    };
+    let mut edge: Vec<Option<Rc<[f64]>>> = vec![None; w];
+    let mut centre: Option<Rc<[f64]>> = None;
     (0..n)
         .map(|i| {
-            // (first sample of the window, evaluation point relative to it)
-            let (start, t0) = if i < half {
-                (0, i as f64)
+            // (first sample of the window, position of the evaluation point)
+            let (start, at) = if i < half {
+                (0, Some(i))
             } else if i >= n - half {
-                (n - w, (i - (n - w)) as f64)
+                (n - w, Some(i - (n - w)))
             } else if w % 2 == 1 {
-                (i - half, half as f64)
+                (i - half, None)
             } else {
-                (i + 1 - half, half as f64 - 0.5)
+                (i + 1 - half, None)
             };
-            poly_coefficient(&y[start..start + w], t0, p, deriv) * scale
+            let weights = match at {
+                Some(t0) => edge[t0].get_or_insert_with(|| cached_weights(w, t0 as f64, p, deriv)),
+                None => centre.get_or_insert_with(|| cached_weights(w, interior, p, deriv)),
+            };
+            let c: f64 = weights
+                .iter()
+                .zip(&y[start..start + w])
+                .map(|(c, y)| c * y)
+                .sum();
+            c * scale
         })
         .collect()
 }
 
-/// The coefficient of `t^deriv` of the least-squares polynomial of degree
-/// `p` through `ys` at `t = 0, 1, ...`, with `t` measured from `t0`.
-fn poly_coefficient(ys: &[f64], t0: f64, p: usize, deriv: usize) -> f64 {
-    let a = DMatrix::from_fn(ys.len(), p + 1, |j, k| (j as f64 - t0).powi(k as i32));
-    let b = DVector::from_column_slice(ys);
-    let ata = a.transpose() * &a;
-    let atb = a.transpose() * b;
-    // Full rank: the window holds more distinct points than the degree.
-    match ata.cholesky() {
-        Some(ch) => ch.solve(&atb)[deriv],
-        None => 0.0,
+/// [`weights`], remembered per thread: the filters in use are a handful
+/// of fixed (window, degree, derivative) triples.
+fn cached_weights(w: usize, t0: f64, p: usize, deriv: usize) -> Rc<[f64]> {
+    type Key = (usize, u64, usize, usize);
+    thread_local! {
+        static CACHE: RefCell<HashMap<Key, Rc<[f64]>>> = RefCell::new(HashMap::new());
     }
+    CACHE.with(|cache| {
+        cache
+            .borrow_mut()
+            .entry((w, t0.to_bits(), p, deriv))
+            .or_insert_with(|| weights(w, t0, p, deriv).into())
+            .clone()
+    })
+}
+
+/// The weights `c` with `c · y` = the coefficient of `t^deriv` of the
+/// least-squares polynomial of degree `p` through `y` at `t = 0, 1, ...,
+/// w − 1`, with `t` measured from `t0`: row `deriv` of `(AᵀA)⁻¹Aᵀ`, where
+/// `A[j][k] = (j − t0)^k`. All zero if `AᵀA` is singular (it is not when
+/// the window holds more points than the degree).
+fn weights(w: usize, t0: f64, p: usize, deriv: usize) -> Vec<f64> {
+    let a = DMatrix::from_fn(w, p + 1, |j, k| (j as f64 - t0).powi(k as i32));
+    let ata = a.transpose() * &a;
+    let Some(ch) = ata.cholesky() else {
+        return vec![0.0; w];
+    };
+    let mut e = DVector::zeros(p + 1);
+    e[deriv] = 1.0;
+    // (AᵀA) is symmetric, so row `deriv` of (AᵀA)⁻¹Aᵀ is (A (AᵀA)⁻¹ e)ᵀ.
+    (a * ch.solve(&e)).iter().copied().collect()
 }
 
 fn factorial(k: usize) -> f64 {

@@ -82,7 +82,7 @@ fn lane_keeping_follows_a_slower_leader_at_the_headway() {
     let lead = mpc_common::cruising_car(1, &map, LaneId(0), 110.0, 10.0, 400);
     let ego = EgoState::at(Pose::new(50.0 - EGO.rear_axle_to_center, 0.0, 0.0), 18.0);
     let (log, sim) = drive(scenario(spec, ego, vec![lead], 40.0), 400, |_, _, _| {
-        PlannerCommand::LaneKeep {
+        PlannerCommand::KeepLane {
             target_speed: None,
             headway: Some(1.5),
         }

@@ -1,22 +1,64 @@
-//! Lane keeping, the planner every other one falls back on.
-//!
-//! The reference path is the ego's lane with its successors, the target
-//! offset is its centerline and the corridor the lane, shrunk by half the
-//! ego width plus a margin. The speed reference ramps to the target (the
-//! lane limit by default) at `keep_rate`, behind the lane's leader at the
-//! commanded headway.
-//!
-//! **Status.** Lane keeping has no goal to reach, so it always reports
-//! [`PlannerStatus::Running`]; a leader too close to keep the headway is
-//! reported in the note.
+//! What the five planners share: the [`Core`] (the QPs, the
+//! reference-path cache and the configuration) and planning in one lane
+//! (the leader's forecast, the lane-keeping speed request, one MPC solve
+//! along a lane). The dispatcher ([`crate::stack`]) owns the core; each
+//! planner ([`crate::keep_lane`], [`crate::lane_change`],
+//! [`crate::speed_change`]) borrows it through here.
 
-use crate::command::PlannerStatus;
+use crate::config::{ConfigError, PlannerConfig};
 use crate::longitudinal::Forecast;
-use crate::mpc::{LateralRequest, Motion, Profile, SpeedRequest};
-use crate::stack::Core;
-use crate::{Plan, PlanInfo, PlanningInput};
+use crate::mpc::{Horizon, LateralRequest, Motion, Mpc, Profile, SpeedRequest};
+use crate::reference::{ReferenceCache, ReferencePath};
+use crate::{PlanInfo, PlanningInput};
 use point_sim::LaneId;
 use point_sim::scene_graph::{LaneView, VehicleRelation};
+use std::sync::Arc;
+
+/// The QPs, the reference-path cache and the configuration, shared by the
+/// five planners.
+#[derive(Debug)]
+pub(crate) struct Core {
+    pub(crate) mpc: Mpc,
+    pub(crate) refs: ReferenceCache,
+    pub(crate) cfg: PlannerConfig,
+}
+
+impl Core {
+    pub(crate) fn new(cfg: PlannerConfig) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let mpc = Mpc::new(
+            Horizon {
+                steps: cfg.steps,
+                dt: cfg.dt,
+                substeps: cfg.substeps,
+            },
+            cfg.lateral,
+            cfg.longitudinal,
+            &cfg.solver,
+            cfg.curve_lateral_accel,
+            cfg.fallback_decel,
+            cfg.stitching,
+        )?;
+        Ok(Self {
+            mpc,
+            refs: ReferenceCache::default(),
+            cfg,
+        })
+    }
+
+    /// How far ahead a reference path must reach (m): the horizon at a
+    /// generous 40 m/s, plus a margin.
+    fn lookahead(&self) -> f64 {
+        40.0 * self.cfg.horizon_seconds() + 30.0
+    }
+
+    /// The reference path of `lane` (cached).
+    pub(crate) fn path(&mut self, input: &PlanningInput<'_>, lane: LaneId) -> Arc<ReferencePath> {
+        let s_hint = input.scene.ego.frenet.s;
+        let ahead = self.lookahead();
+        self.refs.get(input.map, lane, input.route, s_hint, ahead)
+    }
+}
 
 /// The constant-velocity forecast of a scene-graph vehicle.
 pub(crate) fn forecast(v: &VehicleRelation) -> Forecast {
@@ -112,24 +154,4 @@ pub(crate) fn plan_in_lane(
         ));
     }
     motion
-}
-
-/// `LaneKeep{target_speed, headway}` in the ego's current lane.
-pub(crate) fn plan(
-    core: &mut Core,
-    input: &PlanningInput<'_>,
-    lane: LaneId,
-    target_speed: Option<f64>,
-    headway: Option<f64>,
-) -> Plan {
-    let mut info = PlanInfo::default();
-    let target = speed_or(target_speed, f64::INFINITY);
-    let headway = speed_or(headway, core.mpc.longitudinal_config().headway);
-    let req = keep_request(core, target, headway);
-    let motion = plan_in_lane(core, input, lane, req, None, &mut info);
-    Plan {
-        trajectory: motion.trajectory,
-        status: PlannerStatus::Running,
-        info,
-    }
 }

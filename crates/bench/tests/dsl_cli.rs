@@ -1,16 +1,18 @@
-//! Tests of the `point-bench` DSL subcommands (crates/bench/src/dsl_cli.rs,
-//! compiled here so they run with this crate's tests).
+//! Tests of the `point-bench` DSL subcommands (`src/dsl_cli.rs`, a module
+//! of the binary, compiled into this test).
 
-#[path = "../../bench/src/dsl_cli.rs"]
+#[path = "../src/dsl_cli.rs"]
 mod dsl_cli;
 
 use std::process::ExitCode;
 
-mod common;
-
-use common::schedules_dir;
 use dsl_cli::{OutputFormat, check_report, fmt_string, schema};
 use std::path::PathBuf;
+
+/// The repository's `data/schedules` folder.
+fn schedules_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/schedules")
+}
 
 fn temp(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("point-dsl-cli-{}", std::process::id()));
