@@ -26,7 +26,7 @@ mod interpret_cli;
     long_about = "Runs the POINT-style benchmark (instruction x scenario x start-lane pairs) for point's \
                   scheduling method and its baselines, in closed loop, and reports nuPlan-style metrics, \
                   instruction realization and intent recognition.\n\nWith no subcommand it runs `run` with \
-                  its defaults: the dev split, offline."
+                  its defaults: the test split, offline."
 )]
 struct Cli {
     #[command(subcommand)]

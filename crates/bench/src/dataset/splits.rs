@@ -114,9 +114,11 @@ pub fn parse_pairs(text: &str, origin: &str) -> Result<Vec<Pair>, DatasetError> 
 /// The first line (1-based) whose pair spells its label key `behaviors`.
 pub fn legacy_label_key_line(text: &str) -> Option<usize> {
     text.lines()
+        // The key can only be there if its quoted name is: parse just those.
         .position(|line| {
-            serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(line)
-                .is_ok_and(|m| m.contains_key("behaviors"))
+            line.contains("\"behaviors\"")
+                && serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(line)
+                    .is_ok_and(|m| m.contains_key("behaviors"))
         })
         .map(|k| k + 1)
 }
