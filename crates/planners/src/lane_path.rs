@@ -309,6 +309,7 @@ mod tests {
         LaneGraph::new(MapSpec {
             lanes: vec![a, b, c, d],
             drivable_areas: vec![],
+            intersections: vec![],
         })
         .unwrap()
     }

@@ -208,6 +208,7 @@ pub struct LaneGraph {
     lanes: Vec<Lane>,
     polygons: Vec<BandedPolygon>,
     extra_drivable: Vec<Polygon>,
+    intersections: Vec<Polygon>,
     by_id: std::collections::HashMap<LaneId, usize>,
     index: RTree<IndexEntry>,
 }
@@ -221,6 +222,12 @@ pub struct MapSpec {
     /// Drivable areas beyond the lanes (shoulders, parking, intersections).
     #[serde(default)]
     pub drivable_areas: Vec<Polygon>,
+    /// Intersection areas (nuPlan's `intersections` layer, CommonRoad's
+    /// intersections as the union of their lanelets): where nuPlan's TTC
+    /// ignores agents behind the ego. Not drivable by themselves: the lanes
+    /// or `drivable_areas` inside them are.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub intersections: Vec<Polygon>,
 }
 
 impl LaneGraph {
@@ -229,6 +236,7 @@ impl LaneGraph {
         let MapSpec {
             lanes,
             drivable_areas,
+            intersections,
         } = spec;
         let mut by_id = std::collections::HashMap::new();
         for (index, lane) in lanes.iter().enumerate() {
@@ -361,6 +369,7 @@ impl LaneGraph {
             lanes,
             polygons,
             extra_drivable: drivable_areas,
+            intersections,
             by_id,
             index: RTree::bulk_load(entries),
         };
@@ -396,6 +405,7 @@ impl LaneGraph {
         MapSpec {
             lanes: self.lanes.clone(),
             drivable_areas: self.extra_drivable.clone(),
+            intersections: self.intersections.clone(),
         }
     }
 
@@ -433,6 +443,16 @@ impl LaneGraph {
     /// Extra drivable areas beyond the lanes.
     pub fn extra_drivable(&self) -> &[Polygon] {
         &self.extra_drivable
+    }
+
+    /// The map's intersection areas.
+    pub fn intersections(&self) -> &[Polygon] {
+        &self.intersections
+    }
+
+    /// Whether `p` lies in one of the map's intersection areas.
+    pub fn in_intersection(&self, p: Vec2) -> bool {
+        self.intersections.iter().any(|a| a.contains(p))
     }
 
     /// Where lane `id` ends and what it merges into: `Some((length,
@@ -640,6 +660,7 @@ pub fn road_from_reference(
     MapSpec {
         lanes,
         drivable_areas: vec![],
+        intersections: vec![],
     }
 }
 

@@ -651,6 +651,7 @@ fn progress_follows_the_route_lanes() {
             ),
         ],
         drivable_areas: vec![],
+        intersections: vec![],
     })
     .unwrap();
     // The ego's box centre goes from (30, 0) to (50, 20): 20 m on lane 0

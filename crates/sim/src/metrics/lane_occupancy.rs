@@ -250,6 +250,7 @@ mod tests {
                 lane(1, 50.0, 100.0, vec![], vec![LaneId(0)]),
             ],
             drivable_areas: vec![],
+            intersections: vec![],
         })
         .unwrap();
         // Box centre at x = 50 (rear axle 1.461 m behind): rear corners in
