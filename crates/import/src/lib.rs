@@ -82,6 +82,10 @@ pub struct Options {
     /// The map file for formats that keep it apart (nuPlan's GeoPackage,
     /// Argoverse 2's map JSON); looked up beside the file when `None`.
     pub map: Option<PathBuf>,
+    /// The road type (`highway`, `urban`, `country`) for default speed
+    /// limits when the file neither states limits nor classifies its roads
+    /// ([`speed_limit`]).
+    pub road_type: Option<String>,
 }
 
 /// The formats point reads.
