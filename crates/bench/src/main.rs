@@ -16,6 +16,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod dsl_cli;
+mod import_cli;
 mod interpret_cli;
 
 #[derive(Parser, Debug)]
@@ -59,6 +60,34 @@ enum Command {
     Schema,
     /// Interpret instructions from a JSONL file with any backend; write predicted behaviours and schedules.
     Interpret(interpret_cli::InterpretArgs),
+    /// Convert a CommonRoad (.xml), nuPlan (.db) or Argoverse 2 (.parquet) file into a native scenario.
+    Import {
+        /// The format: commonroad, nuplan, av2 (or native).
+        format: String,
+        /// The file.
+        path: PathBuf,
+        /// The scenario file to write.
+        #[arg(short = 'o', long)]
+        out: PathBuf,
+        #[command(flatten)]
+        opts: import_cli::ImportOptions,
+    },
+    /// Print a file's lanes, agents by type, duration, ego source and speed-limit source (any format).
+    Inspect {
+        /// The file: native .json, CommonRoad .xml, nuPlan .db or Argoverse 2 .parquet.
+        file: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: import_cli::InspectFormat,
+        /// The input format, when the extension does not tell.
+        #[arg(long)]
+        input_format: Option<String>,
+        /// Print a CommonRoad file as written (its own points and time steps) as JSON.
+        #[arg(long)]
+        raw: bool,
+        #[command(flatten)]
+        opts: import_cli::ImportOptions,
+    },
     /// Dataset maintenance: regenerate or verify the committed files.
     Dataset {
         #[command(subcommand)]
@@ -200,6 +229,19 @@ fn main() -> Result<ExitCode> {
             let _ = writeln!(std::io::stdout().lock(), "{}", dsl_cli::schema());
             Ok(ExitCode::SUCCESS)
         }
+        Some(Command::Import {
+            format,
+            path,
+            out,
+            opts,
+        }) => import_cli::import(&format, &path, &out, &opts),
+        Some(Command::Inspect {
+            file,
+            format,
+            input_format,
+            raw,
+            opts,
+        }) => import_cli::inspect(&file, input_format.as_deref(), format, raw, &opts),
         Some(Command::Dataset { action, data }) => match action {
             DatasetAction::Regenerate => {
                 let report = dataset::regenerate(&data).into_diagnostic()?;

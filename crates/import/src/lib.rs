@@ -27,6 +27,7 @@
 
 pub mod commonroad;
 pub mod error;
+pub mod inspect;
 pub mod kinds;
 pub mod recording;
 pub mod speed_limit;
