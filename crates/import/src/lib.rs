@@ -28,6 +28,7 @@
 pub mod commonroad;
 pub mod error;
 pub mod kinds;
+pub mod nuplan;
 pub mod recording;
 pub mod speed_limit;
 
@@ -159,7 +160,8 @@ pub fn import(
     match format {
         Format::Native => Scenario::load(path).map_err(ImportError::Native),
         Format::CommonRoad => commonroad::import(path, opts),
-        Format::NuPlan | Format::Av2 => Err(ImportError::Unsupported {
+        Format::NuPlan => nuplan::import(path, opts),
+        Format::Av2 => Err(ImportError::Unsupported {
             path: path.display().to_string(),
             reason: format!("the {} importer is not in this build", format.as_str()),
         }),
