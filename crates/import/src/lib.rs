@@ -24,7 +24,13 @@
 //!   [`EgoChoice::Agent`], a recorded vehicle that is removed from the
 //!   agents; a recorded ego's log becomes the expert trajectory.
 //!   `metadata.ego_source` says which.
+//!
+//! Cargo features: `av2` (default) builds the Argoverse 2 importer and its
+//! `parquet` dependency (Snappy only, no Arrow); without it [`import`]
+//! answers [`ImportError::Unsupported`] for Argoverse 2 files.
 
+#[cfg(feature = "av2")]
+pub mod av2;
 pub mod commonroad;
 pub mod error;
 pub mod kinds;
@@ -159,7 +165,16 @@ pub fn import(
     match format {
         Format::Native => Scenario::load(path).map_err(ImportError::Native),
         Format::CommonRoad => commonroad::import(path, opts),
-        Format::NuPlan | Format::Av2 => Err(ImportError::Unsupported {
+        #[cfg(feature = "av2")]
+        Format::Av2 => av2::import(path, opts),
+        #[cfg(not(feature = "av2"))]
+        Format::Av2 => Err(ImportError::Unsupported {
+            path: path.display().to_string(),
+            reason: "the Argoverse 2 importer is not in this build; \
+                     enable point-import's cargo feature `av2`"
+                .into(),
+        }),
+        Format::NuPlan => Err(ImportError::Unsupported {
             path: path.display().to_string(),
             reason: format!("the {} importer is not in this build", format.as_str()),
         }),
