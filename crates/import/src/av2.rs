@@ -944,7 +944,8 @@ fn build(
         });
     }
 
-    let recorded = f64::from(last_step) * DT;
+    // Steps over steps-per-second, so 110 steps are exactly 11 s.
+    let recorded = f64::from(last_step) / (1.0 / DT).round();
     let duration = opts.duration.unwrap_or(recorded);
     let lanes = built.spec.lanes.len();
     let ns = built.neighbours;

@@ -180,3 +180,24 @@ pub fn import(
         }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[cfg(not(feature = "av2"))]
+    #[test]
+    fn without_the_av2_feature_parquet_files_name_the_feature() {
+        let err = import(Path::new("scenario_x.parquet"), None, &Options::default()).unwrap_err();
+        assert!(matches!(err, ImportError::Unsupported { .. }), "{err:?}");
+        assert!(err.to_string().contains("feature `av2`"), "{err}");
+    }
+
+    #[test]
+    fn parquet_files_are_argoverse_2() {
+        assert_eq!(
+            Format::detect(Path::new("scenario_x.parquet")).unwrap(),
+            Format::Av2
+        );
+    }
+}
