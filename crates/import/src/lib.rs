@@ -24,7 +24,13 @@
 //!   [`EgoChoice::Agent`], a recorded vehicle that is removed from the
 //!   agents; a recorded ego's log becomes the expert trajectory.
 //!   `metadata.ego_source` says which.
+//!
+//! Cargo features: `av2` (default) builds the Argoverse 2 importer and its
+//! `parquet` dependency (Snappy only, no Arrow); without it [`import`]
+//! answers [`ImportError::Unsupported`] for Argoverse 2 files.
 
+#[cfg(feature = "av2")]
+pub mod av2;
 pub mod commonroad;
 pub mod error;
 pub mod inspect;
@@ -166,9 +172,35 @@ pub fn import(
         Format::Native => Scenario::load(path).map_err(ImportError::Native),
         Format::CommonRoad => commonroad::import(path, opts),
         Format::NuPlan => nuplan::import(path, opts),
+        #[cfg(feature = "av2")]
+        Format::Av2 => av2::import(path, opts),
+        #[cfg(not(feature = "av2"))]
         Format::Av2 => Err(ImportError::Unsupported {
             path: path.display().to_string(),
-            reason: format!("the {} importer is not in this build", format.as_str()),
+            reason: "the Argoverse 2 importer is not in this build; \
+                     enable point-import's cargo feature `av2`"
+                .into(),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[cfg(not(feature = "av2"))]
+    #[test]
+    fn without_the_av2_feature_parquet_files_name_the_feature() {
+        let err = import(Path::new("scenario_x.parquet"), None, &Options::default()).unwrap_err();
+        assert!(matches!(err, ImportError::Unsupported { .. }), "{err:?}");
+        assert!(err.to_string().contains("feature `av2`"), "{err}");
+    }
+
+    #[test]
+    fn parquet_files_are_argoverse_2() {
+        assert_eq!(
+            Format::detect(Path::new("scenario_x.parquet")).unwrap(),
+            Format::Av2
+        );
     }
 }
