@@ -38,6 +38,7 @@ pub mod kinds;
 pub mod nuplan;
 pub mod recording;
 pub mod speed_limit;
+pub mod stitch;
 
 pub use error::ImportError;
 
@@ -94,6 +95,9 @@ pub struct Options {
     /// limits when the file neither states limits nor classifies its roads
     /// ([`speed_limit`]).
     pub road_type: Option<String>,
+    /// Join lanelets that continue one another one to one into one lane
+    /// ([`stitch`]); off by default, so lanes keep the file's ids.
+    pub stitch: bool,
 }
 
 /// The formats point reads.

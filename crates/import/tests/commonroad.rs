@@ -308,3 +308,41 @@ fn a_minimal_2018b_file_with_a_planning_problem_imports() {
     assert_eq!(s.map.lanes[0].speed_limit, point_import::speed_limit::URBAN);
     let _ = parse::parse(&text, "x").unwrap();
 }
+
+#[test]
+fn stitching_joins_the_sections_of_every_real_map() {
+    let opts = Options {
+        stitch: true,
+        ..Options::default()
+    };
+    for f in all_files() {
+        let plain = commonroad::import(&f, &Options::default()).unwrap();
+        let s = commonroad::import(&f, &opts).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert!(
+            s.map.lanes.len() <= plain.map.lanes.len(),
+            "{}",
+            f.display()
+        );
+        let total = |m: &point_sim::MapSpec| m.lanes.iter().map(|l| l.length()).sum::<f64>();
+        // Joining keeps the road's length (junction points are shared).
+        assert!(
+            (total(&s.map) - total(&plain.map)).abs() < 1.0,
+            "{}",
+            f.display()
+        );
+    }
+    // US-101 4_1: 12 lanelets in sections; stitched, the longest lane runs the map.
+    let s = commonroad::import(&file("USA_US101-4_1_T-1.xml"), &opts).unwrap();
+    let longest = s.map.lanes.iter().map(|l| l.length()).fold(0.0, f64::max);
+    assert!(s.map.lanes.len() < 12, "{} lanes", s.map.lanes.len());
+    assert!(longest > 110.0, "{longest}");
+    let map = s.build_map().unwrap();
+    let widest = s
+        .map
+        .lanes
+        .iter()
+        .map(|l| map.lane_count(l.id))
+        .max()
+        .unwrap();
+    assert!(widest >= 5, "{widest} lanes across");
+}

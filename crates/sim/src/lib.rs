@@ -34,5 +34,5 @@ pub use scenario::{
     DT, EgoSpec, PointOfInterest, Scenario, ScenarioError, SignalState, StopLine, TrafficLight,
 };
 pub use scene_graph::{LaneSlot, SceneGraph, Side};
-pub use simulation::{History, Observation, Simulation, TrafficMode};
+pub use simulation::{Handover, HandoverKind, History, Observation, Simulation, TrafficMode};
 pub use trajectory::{Trajectory, TrajectoryPoint};

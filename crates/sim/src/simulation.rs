@@ -127,7 +127,42 @@ pub struct Simulation {
     /// Per agent, where a replaying agent's centre is this tick, from the
     /// occupancy pass; reused between ticks.
     replay_at: Vec<Option<ReplayAt>>,
+    /// Every agent that stopped replaying its log, in order.
+    handovers: Vec<Handover>,
+    /// Whether the ego has reached the end of the map ([`MAP_END_MARGIN`]).
+    at_map_end: bool,
 }
+
+/// An agent that stopped replaying its log: a `LogThenIdm` agent handing
+/// over to IDM, or a replayed agent leaving when its log ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Handover {
+    /// The agent's id.
+    pub agent: u32,
+    /// The first step it is not replayed.
+    pub step: u32,
+    /// What happened.
+    pub kind: HandoverKind,
+}
+
+/// How an agent stopped replaying.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandoverKind {
+    /// Its log ended and IDM drives on.
+    LogEnd,
+    /// IDM took over before the log ended, because what is really ahead
+    /// (the ego, or an agent already under IDM) differs from the log's world.
+    Early,
+    /// Its log ended and it left (log replay, or no lane to follow).
+    Exit,
+}
+
+/// The run ends when the ego's front bumper comes this close to the end of
+/// a lane that neither continues nor merges into a neighbour: the edge of
+/// the map (m). Recorded maps are 100-200 m long, so a run often meets it
+/// before its horizon.
+pub const MAP_END_MARGIN: f64 = 5.0;
 
 /// Lateral offset relaxation time constant for IDM agents (s).
 const LATERAL_RELAX: f64 = 2.0;
@@ -212,6 +247,8 @@ impl Simulation {
             first_successor,
             occupancy,
             replay_at,
+            handovers: Vec::new(),
+            at_map_end: false,
         };
         sim.activate_agents();
         let obs = sim.observation();
@@ -246,9 +283,35 @@ impl Simulation {
         self.step as f64 * DT
     }
 
-    /// Whether the scenario's horizon has been reached.
+    /// Whether the run is over: the scenario's horizon has been reached, or
+    /// the ego has reached the end of the map ([`Simulation::at_map_end`]).
     pub fn is_done(&self) -> bool {
-        self.step >= self.scenario.steps()
+        self.step >= self.scenario.steps() || self.at_map_end
+    }
+
+    /// Whether the ego's front bumper is within [`MAP_END_MARGIN`] of the
+    /// end of a lane without successors that does not merge into a
+    /// neighbour: the map ends there, and so does the run.
+    pub fn at_map_end(&self) -> bool {
+        self.at_map_end
+    }
+
+    /// The agents that stopped replaying their logs so far, in order.
+    pub fn handovers(&self) -> &[Handover] {
+        &self.handovers
+    }
+
+    fn ego_at_map_end(&self) -> bool {
+        let Some(hit) = self.map.lane_at(&self.ego.pose) else {
+            return false;
+        };
+        let lane = self.map.lane(hit.lane);
+        if !lane.successors.is_empty() || lane.merges_into.is_some() {
+            return false;
+        }
+        let v = &self.scenario.ego.vehicle;
+        let front = hit.frenet.s + v.rear_axle_to_center + v.length / 2.0;
+        front >= lane.length() - MAP_END_MARGIN
     }
 
     /// Current ego state.
@@ -297,6 +360,7 @@ impl Simulation {
         self.advance_agents();
         self.ego = self.model.step(&self.ego, &cmd, DT);
         self.step += 1;
+        self.at_map_end = self.ego_at_map_end();
         self.activate_agents();
         self.history.commands.push(cmd);
         let obs = self.observation();
@@ -657,6 +721,20 @@ impl Simulation {
                 }
                 m @ (Motion::Absent | Motion::Exited) => (a.state, m),
             };
+            let a = &self.agents[i];
+            if matches!(a.motion, Motion::Replay) && !matches!(upd.1, Motion::Replay) {
+                let logged = self.spec(a).recording.at(next_step).is_some();
+                let kind = match (upd.1, logged) {
+                    (Motion::Idm { .. }, true) => HandoverKind::Early,
+                    (Motion::Idm { .. }, false) => HandoverKind::LogEnd,
+                    _ => HandoverKind::Exit,
+                };
+                self.handovers.push(Handover {
+                    agent: self.spec(a).id,
+                    step: next_step,
+                    kind,
+                });
+            }
             let a = &mut self.agents[i];
             a.state = upd.0;
             a.motion = upd.1;

@@ -14,9 +14,13 @@
 //! - **Intersections.** The lanelets inside an intersection (the successors
 //!   of its incomings) become connectors, and their polygons the map's
 //!   intersection areas.
+//! - **Stitching** (with [`crate::Options::stitch`]): lanelets that
+//!   continue one another one to one become one lane ([`crate::stitch`]);
+//!   lights and stop lines move onto the joined lanes.
 //! - **Lane drops.** A lane without successors beside a same-direction
-//!   neighbour that has successors merges into it (`merges_into`; the left
-//!   neighbour first).
+//!   neighbour that goes on (has successors, or runs on more than
+//!   [`DROP_RUN_ON`] past its end) merges into it (`merges_into`; the left
+//!   neighbour first). Lanes that end together end at the map's edge.
 //! - **Speed limits.** 2018b's `<speedLimit>`; in 2020a the lowest
 //!   speed-limit sign the lanelet references, else the nearest sign up its
 //!   predecessors. A lane with neither gets [`crate::speed_limit`]'s default
@@ -55,6 +59,9 @@ use std::collections::{BTreeMap, HashMap};
 /// Converts `raw` (read from `path`) with `opts`.
 pub fn convert(raw: &RawFile, path: &str, opts: &Options) -> Result<Scenario, ImportError> {
     let (lanes, dropped_links) = lanes(raw, path)?;
+    // The lanelets as lanes, before any stitching: lights and stop lines
+    // are placed on them first.
+    let lanelets = lanes.clone();
     let limits = speed_limits(raw);
     let road_type = road_type(raw, opts);
     let mut defaulted = 0;
@@ -78,11 +85,27 @@ pub fn convert(raw: &RawFile, path: &str, opts: &Options) -> Result<Scenario, Im
             lane.kind = LaneKind::Connector;
         }
     }
-    let intersections = lanes
+    let intersections: Vec<point_sim::Polygon> = lanes
         .iter()
         .filter(|l| l.kind == LaneKind::Connector)
         .map(Lane::polygon)
         .collect();
+    let lanelet_count = lanes.len();
+    let mut spec = MapSpec {
+        lanes,
+        drivable_areas: vec![],
+        intersections,
+    };
+    let stitched = opts.stitch.then(|| crate::stitch::stitch(&spec));
+    if let Some(st) = &stitched {
+        spec = st.map.clone();
+    }
+    mark_lane_drops(&mut spec.lanes);
+    // Where a position on a lanelet lies on the map's lanes.
+    let locate = |lane: LaneId, s: f64| match &stitched {
+        Some(st) => st.locate(lane, s),
+        None => Some((lane, s)),
+    };
 
     // The recorded window: the last state of any obstacle.
     let last_step = raw
@@ -163,18 +186,15 @@ pub fn convert(raw: &RawFile, path: &str, opts: &Options) -> Result<Scenario, Im
         }
     };
 
-    let by_id: HashMap<u32, usize> = lanes.iter().enumerate().map(|(i, l)| (l.id.0, i)).collect();
-    let traffic_lights = traffic_lights(raw, &lanes, &by_id, steps);
+    let traffic_lights = traffic_lights(raw, &lanelets, steps, &locate);
     let stop_lines = raw
         .lanelets
         .iter()
-        .filter_map(|l| {
+        .zip(&lanelets)
+        .filter_map(|(l, lane)| {
             let pts = l.stop_line.as_ref()?;
-            let lane = &lanes[*by_id.get(&(l.id as u32))?];
-            Some(StopLine {
-                lane: lane.id,
-                s: stop_s(lane, pts),
-            })
+            let (lane, s) = locate(lane.id, stop_s(lane, pts))?;
+            Some(StopLine { lane, s })
         })
         .collect();
 
@@ -195,9 +215,8 @@ pub fn convert(raw: &RawFile, path: &str, opts: &Options) -> Result<Scenario, Im
             "file".into()
         } else {
             format!(
-                "default for road type `{road_type}` ({:.2} m/s) on {defaulted} of {} lanes",
+                "default for road type `{road_type}` ({:.2} m/s) on {defaulted} of {lanelet_count} lanelets",
                 speed_limit::default_for(&road_type),
-                lanes.len()
             )
             .into()
         },
@@ -207,6 +226,12 @@ pub fn convert(raw: &RawFile, path: &str, opts: &Options) -> Result<Scenario, Im
     meta("benchmark_id", raw.benchmark_id.clone().into());
     meta("commonroad_dropped_links", dropped_links.into());
     meta("road_type", road_type.into());
+    if stitched.is_some() {
+        meta(
+            "stitched",
+            format!("{lanelet_count} lanelets into {} lanes", spec.lanes.len()).into(),
+        );
+    }
 
     let scenario = Scenario {
         version: FORMAT_VERSION,
@@ -215,11 +240,7 @@ pub fn convert(raw: &RawFile, path: &str, opts: &Options) -> Result<Scenario, Im
         } else {
             raw.benchmark_id.clone()
         },
-        map: MapSpec {
-            lanes,
-            drivable_areas: vec![],
-            intersections,
-        },
+        map: spec,
         ego: EgoSpec {
             initial: ego,
             vehicle: params,
@@ -369,14 +390,6 @@ fn lanes(raw: &RawFile, path: &str) -> Result<(Vec<Lane>, usize), ImportError> {
                 p.push(me);
             }
         }
-    }
-    // Lane drops.
-    for i in 0..lanes.len() {
-        if !lanes[i].successors.is_empty() {
-            continue;
-        }
-        let continues = |n: Option<LaneId>| n.filter(|n| !lanes[index[n]].successors.is_empty());
-        lanes[i].merges_into = continues(lanes[i].left).or(continues(lanes[i].right));
     }
     Ok((lanes, dropped))
 }
@@ -547,30 +560,29 @@ fn stop_s(lane: &Lane, points: &[[f64; 2]]) -> f64 {
 
 fn traffic_lights(
     raw: &RawFile,
-    lanes: &[Lane],
-    by_id: &HashMap<u32, usize>,
+    lanelets: &[Lane],
     steps: u32,
+    locate: &dyn Fn(LaneId, f64) -> Option<(LaneId, f64)>,
 ) -> Vec<TrafficLight> {
     let lights: HashMap<u64, &super::parse::RawTrafficLight> =
         raw.traffic_lights.iter().map(|l| (l.id, l)).collect();
     let mut out = Vec::new();
-    for l in &raw.lanelets {
-        let Some(&i) = u32::try_from(l.id).ok().and_then(|id| by_id.get(&id)) else {
-            continue;
-        };
-        let lane = &lanes[i];
+    for (l, lane) in raw.lanelets.iter().zip(lanelets) {
         for r in &l.traffic_lights {
             let Some(light) = lights.get(r) else { continue };
             let s = l
                 .stop_line
                 .as_deref()
                 .map_or(lane.length(), |p| stop_s(lane, p));
+            let Some((lane, s)) = locate(lane.id, s) else {
+                continue;
+            };
             let states = (0..=steps)
                 .map(|k| signal_at(light, f64::from(k) * DT / raw.dt))
                 .collect();
             out.push(TrafficLight {
                 id: out.len() as u32,
-                lane: lane.id,
+                lane,
                 s,
                 states,
             });
@@ -578,6 +590,36 @@ fn traffic_lights(
     }
     out
 }
+
+/// A lane without successors merges into a same-direction neighbour (the
+/// left one first) that goes on: one with successors, or whose centerline
+/// runs on more than [`DROP_RUN_ON`] past the lane's end. Lanes that all
+/// end together (the edge of the map) merge into nothing.
+fn mark_lane_drops(lanes: &mut [Lane]) {
+    let index: HashMap<LaneId, usize> = lanes.iter().enumerate().map(|(i, l)| (l.id, i)).collect();
+    for i in 0..lanes.len() {
+        if !lanes[i].successors.is_empty() || lanes[i].kind == LaneKind::Connector {
+            continue;
+        }
+        let end = *lanes[i]
+            .centerline
+            .points()
+            .last()
+            .expect("a polyline has points");
+        let goes_on = |n: Option<LaneId>| {
+            n.filter(|n| {
+                let nl = &lanes[index[n]];
+                !nl.successors.is_empty()
+                    || nl.length() - nl.centerline.project(end).s > DROP_RUN_ON
+            })
+        };
+        lanes[i].merges_into = goes_on(lanes[i].left).or(goes_on(lanes[i].right));
+    }
+}
+
+/// How far a neighbour must run on past a lane's end for the lane to count
+/// as dropped rather than ending at the map's edge (m).
+pub const DROP_RUN_ON: f64 = 20.0;
 
 /// The light's state at source time step `t` (fractional steps round down).
 pub fn signal_at(light: &super::parse::RawTrafficLight, t: f64) -> SignalState {
