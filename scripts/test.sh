@@ -1,10 +1,16 @@
 #!/usr/bin/env bash
 # Runs every test of point on a fresh machine: installs what the tests need
-# (the offline LLM runtime and model, the fuzzing toolchain), then runs the
-# workspace tests, the local-LLM end-to-end test, the fuzz smoke runs and the
-# benchmark's CI smoke split.
+# (the offline LLM runtime and model, the fuzzing toolchain, a Python venv with
+# commonroad-io), then runs the workspace tests, the Python parity tests of the
+# CommonRoad importer against commonroad-io, the local-LLM end-to-end test, the
+# fuzz smoke runs and the benchmark's CI smoke split.
 #
 # Switches (environment):
+#   POINT_SKIP_PYTHON=1     skip the Python parity tests (tests/python: venv
+#                           from scripts/python-env.sh, release point-bench)
+#   POINT_VENV=DIR          their venv (default: ~/.cache/point/venv)
+#   POINT_BENCH=EXE         the point-bench they run (default: built here,
+#                           $CARGO_TARGET_DIR/release/point-bench)
 #   POINT_SKIP_LOCAL_LLM=1  skip installing llama-server and its e2e test
 #   POINT_SKIP_FUZZ=1       skip the cargo-fuzz smoke runs
 #   POINT_SHARED_DATA=DIR   where the shared third-party data lives
@@ -17,6 +23,24 @@ export POINT_SHARED_DATA="${POINT_SHARED_DATA:-$root/../shared/data}"
 
 echo "== cargo test --workspace"
 cargo test --workspace
+
+if [ "${POINT_SKIP_PYTHON:-0}" != 1 ]; then
+  echo "== Python parity tests (pytest, commonroad-io)"
+  bash scripts/python-env.sh
+  venv="${POINT_VENV:-$HOME/.cache/point/venv}"
+  if [ -z "${POINT_BENCH:-}" ]; then
+    # Always built (a no-op when fresh): a cached binary may be stale.
+    cargo build --release -p point-bench --locked
+    export POINT_BENCH="$CARGO_TARGET_DIR/release/point-bench"
+  fi
+  # Exit 5 (no tests collected) is a failure too, like every non-zero code.
+  pytest_rc=0
+  "$venv/bin/python" -m pytest tests/python -q || pytest_rc=$?
+  if [ "$pytest_rc" -ne 0 ]; then
+    [ "$pytest_rc" -eq 5 ] && echo "pytest collected no tests in tests/python" >&2
+    exit "$pytest_rc"
+  fi
+fi
 
 if [ "${POINT_SKIP_LOCAL_LLM:-0}" != 1 ] && [ -x scripts/install-llama.sh ]; then
   echo "== local LLM (llama-server + SmolLM2-135M), installed into ~/.cache/point"

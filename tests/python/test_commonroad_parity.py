@@ -86,18 +86,19 @@ def _bench() -> str:
     return str(exe)
 
 
-@functools.lru_cache(maxsize=2)
 def load(path: Path):
     """(commonroad-io scenario, point-bench --raw JSON) for one file."""
     from commonroad.common.file_reader import CommonRoadFileReader
 
+    exe = _bench()  # first, so a missing binary fails before any reading
     with warnings.catch_warnings():
-        # The reader warns about things such as old format versions; the
-        # comparison below is what this test judges.
+        # The reader logs notices (2018b intersections' successorLeft etc. are
+        # "of deprecated format, thus mapped to outgoingLeft") and could warn;
+        # what this test judges is the comparison below.
         warnings.simplefilter("ignore")
         scenario, _problems = CommonRoadFileReader(str(path)).open()
     proc = subprocess.run(
-        [_bench(), "inspect", str(path), "--raw"],
+        [exe, "inspect", str(path), "--raw"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -122,7 +123,7 @@ def _fail_on(problems: list[str], what: str, path: Path):
 
 
 def _compare_polyline(name: str, ours, theirs, problems: list[str]):
-    theirs = np.asarray(theirs, dtype=float)
+    theirs = np.asarray(theirs, dtype=float).tolist()
     CHECKS["comparisons"] += 1
     if len(ours) != len(theirs):
         problems.append(f"{name}: {len(ours)} points vs {len(theirs)}")
@@ -164,34 +165,35 @@ def _missing_data_message() -> str:
     return f"{d} holds {len(FILES)} CommonRoad XML files, expected at least {MIN_FILES}"
 
 
+# One file's readings, shared by the tests of that file (module scope: pytest
+# runs all tests of one file before the next, so each file is read once).
 # Without data, each test runs once on a stand-in and fails naming the path:
 # an empty parameter list would only skip.
-params = pytest.mark.parametrize(
-    "path",
-    [pytest.param(p, id=p.name) for p in FILES] or [pytest.param(None, id="no-data")],
+@pytest.fixture(
+    scope="module",
+    params=[pytest.param(p, id=p.name) for p in FILES] or [pytest.param(None, id="no-data")],
 )
-
-
-def _require(path: Path | None):
+def scenario_file(request):
+    path = request.param
     if path is None:
         pytest.fail(_missing_data_message(), pytrace=False)
-
-
-@params
-def test_dt(path: Path | None):
-    _require(path)
     scenario, ours = load(path)
     CHECKS["files"] += 1
+    return path, scenario, ours
+
+
+def test_dt(scenario_file):
+    path, scenario, ours = scenario_file
     CHECKS["comparisons"] += 1
-    assert ours["dt"] == scenario.dt, (
-        f"{path.name}: dt {ours['dt']!r} (point-bench) vs {scenario.dt!r} (commonroad-io)"
-    )
+    if ours["dt"] != scenario.dt:
+        pytest.fail(
+            f"{path.name}: dt {ours['dt']!r} (point-bench) vs {float(scenario.dt)!r} (commonroad-io)",
+            pytrace=False,
+        )
 
 
-@params
-def test_lanelets(path: Path | None):
-    _require(path)
-    scenario, ours = load(path)
+def test_lanelets(scenario_file):
+    path, scenario, ours = scenario_file
     net = scenario.lanelet_network
     theirs = {lanelet.lanelet_id: lanelet for lanelet in net.lanelets}
     mine = {lanelet["id"]: lanelet for lanelet in ours["lanelets"]}
@@ -227,10 +229,8 @@ def test_lanelets(path: Path | None):
     _fail_on(problems, "lanelet", path)
 
 
-@params
-def test_obstacles(path: Path | None):
-    _require(path)
-    scenario, ours = load(path)
+def test_obstacles(scenario_file):
+    path, scenario, ours = scenario_file
     theirs = {o.obstacle_id: o for o in [*scenario.dynamic_obstacles, *scenario.static_obstacles]}
     mine = {o["id"]: o for o in ours["obstacles"]}
     CHECKS["comparisons"] += 2
