@@ -21,6 +21,7 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         latencies: vec![0.0.into()],
         out_dir: out,
         progress: false,
+        real_data: None,
     }
 }
 

@@ -154,13 +154,16 @@ struct RunArgs {
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+    /// The folder of CommonRoad recordings the `real` split is built from (default: $POINT_REAL_DATA, else ../shared/data/commonroad beside the repository).
+    #[arg(long)]
+    real_data: Option<PathBuf>,
 }
 
 fn parse_split(s: &str) -> Result<Split> {
     Split::ALL
         .into_iter()
         .find(|x| x.as_str() == s)
-        .ok_or_else(|| miette!("unknown split `{s}`; expected dev, smoke or real"))
+        .ok_or_else(|| miette!("unknown split `{s}`; expected test, tune, dev, smoke or real"))
 }
 
 fn run(args: RunArgs) -> Result<ExitCode> {
@@ -191,6 +194,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         latencies,
         out_dir: args.out.clone(),
         progress: !args.quiet,
+        real_data: args.real_data.clone(),
     };
     let outcome = runner::run(&cfg).into_diagnostic()?;
     let s = &outcome.summary;

@@ -136,4 +136,37 @@ pub struct RunRecord {
     pub error: Option<String>,
     /// Wall-clock figures (not deterministic).
     pub timing: Timing,
+    /// Runs on recorded traffic (the `real` split) only: how the run
+    /// ended, the recorded window's figures and the hand-overs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub real: Option<RealRun>,
+}
+
+/// What a run on recorded traffic adds to its record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RealRun {
+    /// `horizon`, or `map_end` when the ego reached the end of the map
+    /// first ([`point_sim::simulation::MAP_END_MARGIN`]).
+    pub ended: String,
+    /// Steps of the recorded window (the ego's log).
+    pub recorded_steps: u32,
+    /// Realization and scores over the recorded window alone: the run's
+    /// history cut at the end of the log, judged by the same evaluator and
+    /// metrics.
+    pub window: WindowScores,
+    /// Every agent that stopped replaying its log, with the step and how.
+    pub handovers: Vec<point_sim::Handover>,
+}
+
+/// Figures over part of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowScores {
+    /// Steps in the window.
+    pub steps: u32,
+    /// Whether the instruction was realized within the window.
+    pub realized: bool,
+    /// Why not (the failure cause's name).
+    pub failure: Option<String>,
+    /// The headline scores over the window.
+    pub scores: Scores,
 }

@@ -274,6 +274,81 @@ pub struct Summary {
     /// The dataset, prompt version and commit the runs were made with.
     #[serde(default)]
     pub provenance: Option<crate::provenance::Provenance>,
+    /// Runs on recorded traffic (the `real` split): Table 1 over the
+    /// recorded window alone, and how the runs ended.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recorded: Option<RecordedWindow>,
+}
+
+/// The `real` split's extra figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RecordedWindow {
+    /// Per method label, Table 1 over the recorded window (the ego's log).
+    pub methods: BTreeMap<String, Aggregate>,
+    /// Per method label, runs that ended at the map's edge before the horizon.
+    pub map_end: BTreeMap<String, usize>,
+    /// Per method label, mean agents per run that handed over from their
+    /// logs (to IDM, or leaving).
+    pub handovers_per_run: BTreeMap<String, f64>,
+}
+
+/// The records of recorded-traffic runs with their scores and realization
+/// replaced by the recorded window's; others are dropped.
+fn window_records(records: &[RunRecord]) -> Vec<RunRecord> {
+    records
+        .iter()
+        .filter_map(|r| {
+            let w = &r.real.as_ref()?.window;
+            let mut c = r.clone();
+            c.scores = w.scores.clone();
+            c.realization.realized = w.realized;
+            Some(c)
+        })
+        .collect()
+}
+
+/// The recorded-window figures of `records`, when any ran on recorded traffic.
+fn recorded_window(records: &[RunRecord]) -> Option<RecordedWindow> {
+    let window = window_records(records);
+    if window.is_empty() {
+        return None;
+    }
+    let inner = summarize_runs(&window, TimingBlock::default());
+    let mut out = RecordedWindow {
+        methods: inner.methods,
+        ..Default::default()
+    };
+    let mut groups: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+    for r in records.iter().filter(|r| r.real.is_some()) {
+        groups.entry(label(r)).or_default().push(r);
+    }
+    for (m, runs) in groups {
+        let real = || runs.iter().filter_map(|r| r.real.as_ref());
+        out.map_end
+            .insert(m.clone(), real().filter(|x| x.ended == "map_end").count());
+        let handed: usize = real().map(|x| x.handovers.len()).sum();
+        out.handovers_per_run
+            .insert(m, handed as f64 / runs.len().max(1) as f64);
+    }
+    Some(out)
+}
+
+/// Table 1 over the recorded window, with how runs ended.
+pub fn recorded_table(w: &RecordedWindow) -> String {
+    let s = Summary {
+        methods: w.methods.clone(),
+        ..Default::default()
+    };
+    let mut out = table1(&s);
+    out.push_str("\n| method | runs ended at the map's edge | hand-overs per run |\n|---|---|---|\n");
+    for (m, n) in &w.map_end {
+        let _ = writeln!(
+            out,
+            "| {m} | {n} | {:.1} |",
+            w.handovers_per_run.get(m).copied().unwrap_or(0.0)
+        );
+    }
+    out
 }
 
 /// Median and 90th percentile of a set of durations.
@@ -341,6 +416,12 @@ fn intent_key(r: &RunRecord) -> String {
 /// alphabetically first setting, e.g. `measured` alone); the sweep uses
 /// every setting.
 pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
+    let mut s = summarize_runs(records, timing);
+    s.recorded = recorded_window(records);
+    s
+}
+
+fn summarize_runs(records: &[RunRecord], timing: TimingBlock) -> Summary {
     let mut s = Summary {
         timing,
         ..Default::default()
@@ -664,6 +745,11 @@ pub fn markdown(s: &Summary) -> String {
     }
     out.push_str("## Table 1: methods\n\n");
     out.push_str(&table1(s));
+    if let Some(w) = &s.recorded {
+        out.push_str("\n## Table 1, recorded window only (real split: each run cut at the end of the ego's log)\n\n");
+        out.push_str(&recorded_table(w));
+        out.push_str("\nTraffic: recorded NGSIM data (US DOT FHWA), CommonRoad scenarios by their authors (TU Munich; see shared/data/commonroad/SOURCE.md). Agents replay their logs, then IDM drives them.\n");
+    }
     out.push_str("\n## Table 2: ablations\n\n");
     out.push_str(&table2(s));
     if !s.by_latency.is_empty() {

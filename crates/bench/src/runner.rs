@@ -145,6 +145,9 @@ pub struct RunConfig {
     pub out_dir: PathBuf,
     /// Show a progress bar.
     pub progress: bool,
+    /// The folder of recordings the `real` split is built from
+    /// ([`dataset::real::real_dir`] when `None`).
+    pub real_data: Option<PathBuf>,
 }
 
 /// One run to do.
@@ -223,7 +226,32 @@ pub fn read_results(path: &Path) -> Result<(Vec<RunRecord>, Vec<String>), BenchE
 /// Runs the selection. See the module docs.
 pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     let started = Instant::now();
-    let mut pairs = dataset::load_split(&cfg.data_dir, cfg.split)?;
+    let (mut pairs, mut built) = if cfg.split == Split::Real {
+        let dir = dataset::real::real_dir(&cfg.data_dir, cfg.real_data.as_deref());
+        let real = dataset::real::build(&dir, &cfg.data_dir)?;
+        if cfg.progress {
+            eprintln!(
+                "real split: {} pairs on {} scenes from {} recordings in {} ({:.0} s to build); \
+                 recorded NGSIM traffic (US DOT FHWA), CommonRoad scenarios by their authors (TU Munich)",
+                real.pairs.len(),
+                real.scenarios.len(),
+                real.recordings,
+                dir.display(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+        let unpaired = cfg.out_dir.join("real-unpaired.txt");
+        std::fs::create_dir_all(&cfg.out_dir).map_err(io_err(&cfg.out_dir))?;
+        let text: String = real
+            .unpaired
+            .iter()
+            .map(|u| format!("{}\t{}\n", u.instruction, u.reason))
+            .collect();
+        write_atomic(&unpaired, &text)?;
+        (real.pairs, Some(real.scenarios))
+    } else {
+        (dataset::load_split(&cfg.data_dir, cfg.split)?, None)
+    };
     pairs.retain(|p| cfg.filters.iter().all(|f| f.matches(p)));
     if let Some(n) = cfg.limit {
         pairs.truncate(n);
@@ -294,10 +322,22 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         .iter()
         .map(|j| pairs[j.pair].scenario.as_str())
         .collect();
+    let mut prebuilt: HashMap<&str, Scenario> = HashMap::new();
+    if let Some(b) = built.as_mut() {
+        for name in &names {
+            if let Some(s) = b.remove(*name) {
+                prebuilt.insert(name, s);
+            }
+        }
+    }
     let loaded: Vec<(String, Result<Loaded, String>)> = names
         .par_iter()
         .map(|name| {
-            let r = dataset::load_scenario(&cfg.data_dir, name)
+            let scenario = match prebuilt.get(name) {
+                Some(s) => Ok(s.clone()),
+                None => dataset::load_scenario(&cfg.data_dir, name),
+            };
+            let r = scenario
                 .map_err(|e| e.to_string())
                 .and_then(|s| {
                     let map = s.build_map().map_err(|e| e.to_string())?;
@@ -466,6 +506,7 @@ fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
         metrics: serde_json::Value::Null,
         error: None,
         timing: Timing::default(),
+        real: None,
     }
 }
 
@@ -521,6 +562,41 @@ fn scores(m: &MetricReport) -> Scores {
         comfort_felt: m.ego_is_comfortable_felt.score,
         score: m.score,
     }
+}
+
+/// The recorded window of a run on recorded traffic: the history up to
+/// the end of the ego's log (`metadata.real.recorded_steps`), judged and
+/// scored as the whole run is. `None` for generated scenes.
+fn real_run(
+    sim: &Simulation,
+    scenario: &Scenario,
+    map: &LaneGraph,
+    eval_ctx: &EvalContext,
+    expected: &[Expected],
+) -> Option<crate::record::RealRun> {
+    let meta = scenario.metadata.get(dataset::real::META_REAL)?;
+    let recorded = meta.get("recorded_steps")?.as_u64()? as usize;
+    let full = sim.history();
+    let n = recorded.min(full.commands.len());
+    let window = point_sim::History {
+        dt: full.dt,
+        vehicle: full.vehicle,
+        observations: full.observations[..=n].to_vec(),
+        commands: full.commands[..n].to_vec(),
+    };
+    let m = point_sim::metrics::evaluate(&window, map, scenario.expert.as_deref(), &scenario.route);
+    let r = realization::evaluate(&window, eval_ctx, expected, Safety::of(&m));
+    Some(crate::record::RealRun {
+        ended: if sim.at_map_end() { "map_end" } else { "horizon" }.into(),
+        recorded_steps: recorded as u32,
+        window: crate::record::WindowScores {
+            steps: n as u32,
+            realized: r.realized,
+            failure: r.failure.map(|f| f.name().to_string()),
+            scores: scores(&m),
+        },
+        handovers: sim.handovers().to_vec(),
+    })
 }
 
 /// Executes one run and labels its record. Never panics on bad data:
@@ -627,6 +703,7 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
     let metrics =
         point_sim::metrics::evaluate(history, map, scenario.expert.as_deref(), &scenario.route);
     rec.realization = realization::evaluate(history, &eval_ctx, &expected, Safety::of(&metrics));
+    rec.real = real_run(&sim, &scenario, map, &eval_ctx, &expected);
     rec.scores = scores(&metrics);
     rec.steps = history.commands.len() as u32;
     rec.metrics = serde_json::to_value(&metrics).unwrap_or(serde_json::Value::Null);

@@ -49,6 +49,7 @@ fn config(
         latencies: vec![Latency::Fixed(latency)],
         out_dir: tmp(name),
         progress: false,
+        real_data: None,
     }
 }
 

@@ -477,6 +477,18 @@ impl LaneGraph {
         self.chain(id, false).count() + 1 + self.chain(id, true).count()
     }
 
+    /// The lane with index `index` (from the right) across the road at
+    /// lane `from`: `from` itself, or its neighbour that many lanes left or
+    /// right. `None` when the road there has no such lane.
+    pub fn lane_across(&self, from: LaneId, index: usize) -> Option<LaneId> {
+        let here = self.lane_index(from);
+        match index.cmp(&here) {
+            std::cmp::Ordering::Equal => Some(from),
+            std::cmp::Ordering::Greater => self.chain(from, true).nth(index - here - 1),
+            std::cmp::Ordering::Less => self.chain(from, false).nth(here - index - 1),
+        }
+    }
+
     /// The neighbours of `id` walking left (`true`) or right (`false`),
     /// nearest first.
     pub fn chain(&self, id: LaneId, leftwards: bool) -> impl Iterator<Item = LaneId> + '_ {

@@ -29,7 +29,7 @@
 //! accelerations).
 
 use super::DatasetError;
-use super::start::{instantiate, lane_with_index};
+use super::start::{instantiate, start_lane};
 use point_sim::{DT, Pose, Scenario, Vec2};
 use std::collections::BTreeSet;
 use std::sync::Arc;
@@ -188,7 +188,7 @@ impl LaneTraffic {
     pub fn extract(scenario: &Scenario, lane: usize) -> Result<Arc<LaneTraffic>, DatasetError> {
         let inst = instantiate(scenario, lane)?;
         let map = inst.build_map()?;
-        let id = lane_with_index(&map, lane).ok_or_else(|| DatasetError::BadScenario {
+        let id = start_lane(&inst, &map, lane).ok_or_else(|| DatasetError::BadScenario {
             scenario: scenario.name.clone(),
             message: format!("map: no lane with index {lane}"),
         })?;

@@ -22,6 +22,8 @@
 //!   IDM driver (collisions, TTC).
 //! - [`pairs`] applies the label rule ([`behaviours_for`]) and builds the pairs
 //!   (`data/point/pairs.jsonl`).
+//! - [`real`] builds the run-time `real` split from recorded NGSIM traffic
+//!   (CommonRoad files, through `point-import`).
 //! - [`splits`] names the splits (`test`, `tune`, `dev`, `smoke`, and the run-time `real`)
 //!   and loads them ([`load_split`]).
 //! - [`regen`] rewrites every generated file byte for byte ([`regenerate`])
@@ -38,6 +40,7 @@ pub mod instructions;
 pub mod lane_traffic;
 pub mod neutral;
 pub mod pairs;
+pub mod real;
 pub mod regen;
 pub mod road;
 pub mod seed;

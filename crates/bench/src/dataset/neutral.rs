@@ -821,14 +821,7 @@ impl<'a> Tick<'a> {
 /// ego's current lane.
 fn lane_with_index(input: &PlanningInput<'_>, index: usize) -> Option<LaneId> {
     let cur = input.scene.current.as_ref()?;
-    if index == cur.index {
-        return Some(cur.lane);
-    }
-    if index > cur.index {
-        input.map.chain(cur.lane, true).nth(index - cur.index - 1)
-    } else {
-        input.map.chain(cur.lane, false).nth(cur.index - index - 1)
-    }
+    input.map.lane_across(cur.lane, index)
 }
 
 /// The front half of the gap test: bumper gap at least [`MIN_GAP_M`] and

@@ -401,11 +401,42 @@ pub fn overtake_agent_for(ins: &Instruction, ctx: &StartFacts) -> Option<u32> {
         .filter(|_| ins.intents.contains(&Intent::Overtake))
 }
 
+/// How many contexts each instruction gets and how hard the builder tries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PairingRule {
+    /// Contexts each instruction is paired with.
+    pub per_instruction: usize,
+    /// Fewest contexts an instruction may be paired with.
+    pub min_per_instruction: usize,
+    /// Most contexts driven in closed loop per instruction.
+    pub max_tries: usize,
+}
+
+impl PairingRule {
+    /// The generated dataset's rule: [`PAIRS_PER_INSTRUCTION`],
+    /// [`MIN_PAIRS_PER_INSTRUCTION`], [`MAX_ADMISSION_TRIES`].
+    pub const DATASET: PairingRule = PairingRule {
+        per_instruction: PAIRS_PER_INSTRUCTION,
+        min_per_instruction: MIN_PAIRS_PER_INSTRUCTION,
+        max_tries: MAX_ADMISSION_TRIES,
+    };
+}
+
 /// Builds the pairs: see the module documentation for the rules. `admit`
 /// is the closed-loop condition 7 for an instruction and a context index
 /// ([`super::admission::admit`] in the dataset). Pairs are sorted by
 /// instruction, scenario and lane and numbered `P0001`, ....
 pub fn build_pairs(
+    instructions: &[Instruction],
+    contexts: &[Context],
+    admit: &(dyn Fn(&Instruction, usize) -> Verdict + Sync),
+) -> Result<Pairing, DatasetError> {
+    build_pairs_with(PairingRule::DATASET, instructions, contexts, admit)
+}
+
+/// [`build_pairs`] under another [`PairingRule`] (the `real` split's).
+pub fn build_pairs_with(
+    rule: PairingRule,
     instructions: &[Instruction],
     contexts: &[Context],
     admit: &(dyn Fn(&Instruction, usize) -> Verdict + Sync),
@@ -439,7 +470,7 @@ pub fn build_pairs(
         let mut mine: Vec<(usize, Vec<Behaviour>, f64)> = Vec::new();
         let mut verdicts: HashMap<usize, Verdict> = HashMap::new();
         let mut closed_loop: BTreeMap<String, usize> = BTreeMap::new();
-        while mine.len() < PAIRS_PER_INSTRUCTION && verdicts.len() < MAX_ADMISSION_TRIES {
+        while mine.len() < rule.per_instruction && verdicts.len() < rule.max_tries {
             let mut ranked: Vec<&(usize, Vec<Behaviour>, u64)> = options[i]
                 .iter()
                 .filter(|(c, _, _)| {
@@ -467,7 +498,7 @@ pub fn build_pairs(
                     *key,
                 )
             });
-            let room = MAX_ADMISSION_TRIES - verdicts.len();
+            let room = rule.max_tries - verdicts.len();
             let batch: Vec<usize> = ranked
                 .iter()
                 .take(ADMISSION_BATCH)
@@ -503,7 +534,7 @@ pub fn build_pairs(
                 mine.push(p);
             }
         }
-        if mine.len() < MIN_PAIRS_PER_INSTRUCTION {
+        if mine.len() < rule.min_per_instruction {
             let reasons = if closed_loop.is_empty() {
                 &static_reasons[i]
             } else {
@@ -518,9 +549,10 @@ pub fn build_pairs(
             unpaired.push(Unpaired {
                 instruction: ins.id.clone(),
                 reason: format!(
-                    "{} admitted scenario(s) of {} passing the static checks, {MIN_PAIRS_PER_INSTRUCTION} needed; most common failure: {common}",
+                    "{} admitted scenario(s) of {} passing the static checks, {} needed; most common failure: {common}",
                     mine.len(),
                     options[i].len(),
+                    rule.min_per_instruction,
                 ),
             });
             continue;

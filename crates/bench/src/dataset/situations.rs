@@ -55,7 +55,7 @@
 use super::DatasetError;
 use super::instructions::Need;
 use super::lane_traffic::{EgoAt, LaneTraffic};
-use super::start::{instantiate, lane_with_index};
+use super::start::{instantiate, start_lane};
 use point_sim::lane_graph::{Lane, LaneGraph};
 use point_sim::{AgentKind, DT, Pose, Scenario};
 use std::collections::BTreeSet;
@@ -394,7 +394,7 @@ fn seen_at(scenario: &Scenario, map: &LaneGraph, ego_lane: &Lane, step: u32) -> 
 pub fn evaluate(scenario: &Scenario, lane: usize) -> Result<StartFacts, DatasetError> {
     let inst = instantiate(scenario, lane)?;
     let map = inst.build_map()?;
-    let id = lane_with_index(&map, lane).ok_or_else(|| DatasetError::BadScenario {
+    let id = start_lane(&inst, &map, lane).ok_or_else(|| DatasetError::BadScenario {
         scenario: scenario.name.clone(),
         message: format!("map: no lane with index {lane}"),
     })?;

@@ -123,6 +123,20 @@ pub fn lane_with_index(map: &LaneGraph, index: usize) -> Option<LaneId> {
         .find(|&id| map.lane_index(id) == index)
 }
 
+/// The lane with index `index` (from the right) beside the ego's start in
+/// `scenario`: the lane its box centre lies on, walked left or right to
+/// `index`. On maps with several lanes of one index (road sections,
+/// recorded maps) this is the one the ego is in; it falls back to
+/// [`lane_with_index`] when the ego is on no lane.
+pub fn start_lane(scenario: &Scenario, map: &LaneGraph, index: usize) -> Option<LaneId> {
+    let centre = scenario.ego.initial.center(&scenario.ego.vehicle);
+    let Some(hit) = map.lane_at(&centre) else {
+        return lane_with_index(map, index);
+    };
+    map.lane_across(hit.lane, index)
+        .or_else(|| lane_with_index(map, index))
+}
+
 /// The first agent (by id) whose box overlaps the clear start region of
 /// start lane `lane` at step 0, if any. The region spans the lane's width
 /// and, along the lane, from [`CLEAR_BEHIND`] m behind the ego's rear

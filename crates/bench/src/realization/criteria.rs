@@ -3,7 +3,7 @@
 
 use super::{EvalContext, Expected, FailureCause, Place};
 use point_sim::lane_graph::LaneHit;
-use point_sim::{History, LaneGraph, LaneId, Observation, Pose};
+use point_sim::{History, LaneGraph, Observation, Pose};
 
 /// Slack on hold durations for float time stamps (s).
 const TIME_EPS: f64 = 1e-6;
@@ -41,14 +41,6 @@ fn lane_here(map: &LaneGraph, center: &Pose) -> Option<LaneHit> {
 }
 
 /// The lane across the road from `from` whose index is `index`, if any.
-fn lane_with_index(map: &LaneGraph, from: LaneId, index: usize) -> Option<LaneId> {
-    let here = map.lane_index(from);
-    match index.cmp(&here) {
-        std::cmp::Ordering::Equal => Some(from),
-        std::cmp::Ordering::Greater => map.chain(from, true).nth(index - here - 1),
-        std::cmp::Ordering::Less => map.chain(from, false).nth(here - index - 1),
-    }
-}
 
 /// The first step whose label cannot be met in this scene: a lane the road
 /// does not have (counted where the ego starts) or a change that does not
@@ -202,7 +194,7 @@ fn met(
     let near = |target: f64| (v - target).abs() <= th.speed_tolerance_mps;
     match e {
         Expected::ChangeLane { to_lane } | Expected::ReturnToLane { to_lane } => hit
-            .and_then(|h| lane_with_index(map, h.lane, *to_lane))
+            .and_then(|h| map.lane_across(h.lane, *to_lane))
             .is_some_and(|lane| {
                 let f = map.lane(lane).to_frenet(&center);
                 f.d.abs() <= th.lane_offset_m && f.heading_error.abs() <= th.lane_heading_rad

@@ -12,7 +12,15 @@
 //!
 //! **Driven lane** follows nuPlan's `get_route`: the lane of the previous
 //! step while it still contains the centre, else one of its successors that
-//! does, else the best lane at the centre ([`LaneGraph::lane_at`]).
+//! does, else the best lane at the centre ([`LaneGraph::lane_at`]). Where
+//! lanes and connectors overlap (at an intersection), a lane is preferred
+//! over a connector, and a previous connector is kept while the centre is
+//! within [`CONNECTOR_STICK`] of its centerline, as nuPlan's route
+//! extraction does.
+//!
+//! **In an intersection** means the rear axle lies in one of the map's
+//! intersection areas ([`LaneGraph::in_intersection`]), nuPlan's
+//! intersection layer.
 
 use crate::geometry::{OrientedBox, Vec2};
 use crate::lane_graph::{LaneGraph, LaneId, LaneKind};
@@ -28,8 +36,7 @@ pub struct StepOccupancy {
     pub driven_lane: Option<LaneId>,
     /// Whether the box lies in one lane (or a lane and its successor).
     pub in_one_lane: bool,
-    /// Whether the rear axle is on a lane connector, the stand-in for
-    /// nuPlan's intersection layer.
+    /// Whether the rear axle is in an intersection area of the map.
     pub in_intersection: bool,
 }
 
@@ -78,13 +85,15 @@ pub fn box_in_one_lane(map: &LaneGraph, bbox: &OrientedBox) -> bool {
     in_one_lane(map, &bbox.corners().map(|c| lanes_containing(map, c)))
 }
 
-/// Whether `rear_axle` lies on a lane connector: the stand-in for nuPlan's
-/// intersection layer.
+/// Whether `rear_axle` lies in an intersection area of the map (nuPlan's
+/// intersection layer).
 pub fn in_intersection(map: &LaneGraph, rear_axle: Vec2) -> bool {
-    map.lanes_at(rear_axle)
-        .iter()
-        .any(|h| map.lane(h.lane).kind == LaneKind::Connector)
+    map.in_intersection(rear_axle)
 }
+
+/// How far from a connector's centerline the ego may be and still be
+/// driving in it, when a lane overlaps it (m): nuPlan's 5 m.
+pub const CONNECTOR_STICK: f64 = 5.0;
 
 fn lanes_containing(map: &LaneGraph, p: Vec2) -> Vec<LaneId> {
     map.lanes_at(p).into_iter().map(|h| h.lane).collect()
@@ -108,7 +117,32 @@ fn driven_lane(
             return Some(next);
         }
     }
-    map.lane_at(center).map(|h| h.lane)
+    let hits = map.lanes_at(p);
+    if hits.iter().all(|h| map.lane(h.lane).kind == LaneKind::Lane) {
+        return map.lane_at(center).map(|h| h.lane);
+    }
+    // Lanes and connectors overlap: a lane first, else the previous
+    // connector while within reach, else the best connector.
+    let best = |kind: LaneKind| {
+        hits.iter()
+            .filter(|h| map.lane(h.lane).kind == kind)
+            .min_by(|a, b| {
+                (a.frenet.d.abs(), a.lane)
+                    .partial_cmp(&(b.frenet.d.abs(), b.lane))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+            .map(|h| h.lane)
+    };
+    if let Some(l) = best(LaneKind::Lane) {
+        return Some(l);
+    }
+    if let Some(prev) = prev.and_then(|id| map.get(id))
+        && prev.kind == LaneKind::Connector
+        && prev.to_frenet(center).d.abs() <= CONNECTOR_STICK
+    {
+        return Some(prev.id);
+    }
+    best(LaneKind::Connector)
 }
 
 /// Lanes that `set` continues into: successors, and lanes naming a member

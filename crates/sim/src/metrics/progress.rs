@@ -4,8 +4,10 @@
 //!
 //! Progress is the arc length gained by the box centre along the route's
 //! reference line: the centerlines of the route lanes joined end to end, or,
-//! with no route, of the ego's starting lane followed through first
-//! successors. Lanes side by side share the reference's arc length (nuPlan
+//! with no route, of the lanes the expert drove (nuPlan's expert route: a
+//! move to a neighbour lane replaces the last lane, a move on to another
+//! lane appends it) followed on through first successors; without either,
+//! the ego's starting lane followed through first successors. Lanes side by side share the reference's arc length (nuPlan
 //! projects onto one baseline per roadblock), so a lane change keeps its
 //! progress. Positions beyond the ends of the reference are projected onto
 //! its extension.
@@ -89,6 +91,45 @@ pub fn route_reference(map: &LaneGraph, route: &[LaneId], start: &[Pose]) -> Opt
     Polyline::new(points).ok()
 }
 
+/// The lanes the expert's box centres drove, in order, as one line of
+/// lanes: lanes side by side are one roadblock, so a move to a neighbour
+/// keeps the line's lane, and a move on into a lane beside a successor of
+/// the line's last lane continues with that successor; any other move
+/// appends the new lane. Then the last lane's first successors. Empty when
+/// the expert is on no lane.
+pub fn expert_route(map: &LaneGraph, expert: &[Pose]) -> Vec<LaneId> {
+    let beside = |a: LaneId, b: LaneId| {
+        map.chain(a, true).chain(map.chain(a, false)).any(|n| n == b)
+    };
+    let mut lanes: Vec<LaneId> = Vec::new();
+    for p in expert {
+        let Some(hit) = map.lane_at(p) else { continue };
+        let Some(&last) = lanes.last() else {
+            lanes.push(hit.lane);
+            continue;
+        };
+        if hit.lane == last || lanes.contains(&hit.lane) || beside(last, hit.lane) {
+            continue;
+        }
+        let successors = &map.lane(last).successors;
+        let next = successors
+            .iter()
+            .copied()
+            .find(|&s| s == hit.lane || beside(s, hit.lane))
+            .unwrap_or(hit.lane);
+        if !lanes.contains(&next) {
+            lanes.push(next);
+        }
+    }
+    while let Some(&last) = lanes.last() {
+        match map.lane(last).successors.first() {
+            Some(&next) if !lanes.contains(&next) && map.get(next).is_some() => lanes.push(next),
+            _ => break,
+        }
+    }
+    lanes
+}
+
 /// Arc length gained along `reference` from the first to the last point.
 fn progress_of(reference: &Polyline, points: &[Vec2]) -> f64 {
     match (points.first(), points.last()) {
@@ -123,6 +164,13 @@ pub fn ego_progress_along_expert_route(
         .chain(expert.first())
         .copied()
         .collect();
+    let driven;
+    let route = if route.is_empty() && !expert.is_empty() {
+        driven = expert_route(map, &expert);
+        driven.as_slice()
+    } else {
+        route
+    };
     let Some(reference) = route_reference(map, route, &starts) else {
         return ProgressReport {
             score: 1.0,

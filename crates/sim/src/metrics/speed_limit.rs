@@ -1,7 +1,9 @@
 //! `speed_limit_compliance`, after nuPlan's `SpeedLimitComplianceStatistics`.
 //!
 //! Each step's overspeed is `max(0, |v| − limit)` with the speed limit of
-//! the lane the ego's box centre drives in (0 off the lanes). The score is
+//! the lane the ego's box centre drives in (none off the lanes); on a lane
+//! connector, the larger of its incoming and outgoing lanes' limits, as
+//! nuPlan does (its own when it has no links). The score is
 //! `max(0, 1 − Σ overspeed·dt / (2.23 m/s · duration))`, the sum running
 //! over every observation and the duration being the time from the first to
 //! the last one; it is 1 without any overspeed or for a run of no duration.
@@ -41,7 +43,7 @@ pub fn speed_limit_compliance(
         let Some(lane) = occ.driven_lane.and_then(|id| map.get(id)) else {
             continue;
         };
-        let over = obs.ego.v.abs() - lane.speed_limit;
+        let over = obs.ego.v.abs() - limit_of(map, lane);
         if over > 0.0 {
             max_overspeed = max_overspeed.max(over);
             sum += over;
@@ -64,4 +66,19 @@ pub fn speed_limit_compliance(
         overspeed_integral,
         violation_steps,
     }
+}
+
+/// The speed limit that holds on `lane`: its own, or on a connector the
+/// larger of its incoming and outgoing lanes' limits.
+pub fn limit_of(map: &LaneGraph, lane: &crate::lane_graph::Lane) -> f64 {
+    if lane.kind != crate::lane_graph::LaneKind::Connector {
+        return lane.speed_limit;
+    }
+    lane.predecessors
+        .iter()
+        .chain(&lane.successors)
+        .filter_map(|id| map.get(*id))
+        .map(|l| l.speed_limit)
+        .reduce(f64::max)
+        .unwrap_or(lane.speed_limit)
 }

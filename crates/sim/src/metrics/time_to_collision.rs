@@ -11,8 +11,8 @@
 //! As in nuPlan:
 //! - relevant tracks are those *ahead* (within 30° of the ego's heading,
 //!   seen from the rear axle), plus every track not *behind* (beyond 150°)
-//!   while the ego is not in one lane or is in an intersection (here: on a
-//!   lane connector);
+//!   while the ego is not in one lane or is in an intersection (the map's
+//!   intersection areas);
 //! - a track that has collided with the ego, at fault or not, is left out
 //!   from the step of the collision on (it is counted by the collision
 //!   metric);
