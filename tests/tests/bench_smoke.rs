@@ -22,6 +22,7 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         out_dir: out,
         progress: false,
         real_data: None,
+        user: None,
     }
 }
 

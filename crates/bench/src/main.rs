@@ -157,6 +157,24 @@ struct RunArgs {
     /// The folder of CommonRoad recordings the `real` split is built from (default: $POINT_REAL_DATA, else ../shared/data/commonroad beside the repository).
     #[arg(long)]
     real_data: Option<PathBuf>,
+    /// Run one pair on your own file instead of a split: a native, CommonRoad (.xml), nuPlan (.db) or Argoverse 2 (.parquet) scenario. Needs --instruction.
+    #[arg(long, requires = "instruction")]
+    scenario: Option<PathBuf>,
+    /// The instruction of the --scenario pair.
+    #[arg(long, requires = "scenario")]
+    instruction: Option<String>,
+    /// Intents to judge the --scenario pair against, comma-separated (change_left, change_right, pull_over, accelerate, decelerate, stop, overtake, keep_lane); without them it is not judged.
+    #[arg(long)]
+    intent: Option<String>,
+    /// A stated target speed of the --scenario pair (m/s).
+    #[arg(long)]
+    target_speed: Option<f64>,
+    /// A named place of the --scenario pair (a point of interest of the scenario).
+    #[arg(long)]
+    place: Option<String>,
+    /// Take this recorded vehicle of the --scenario file as the ego.
+    #[arg(long)]
+    ego_agent: Option<u32>,
 }
 
 fn parse_split(s: &str) -> Result<Split> {
@@ -195,9 +213,34 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         out_dir: args.out.clone(),
         progress: !args.quiet,
         real_data: args.real_data.clone(),
+        user: match (&args.scenario, &args.instruction) {
+            (Some(path), Some(text)) => Some((
+                path.clone(),
+                point_bench::dataset::user::UserPair {
+                    instruction: text.clone(),
+                    intents: point_bench::dataset::user::parse_intents(
+                        args.intent.as_deref().unwrap_or(""),
+                    )
+                    .map_err(|e| miette!("--intent: {e}"))?,
+                    target_speed_mps: args.target_speed,
+                    place: args.place.clone(),
+                    ego_agent: args.ego_agent,
+                },
+            )),
+            _ => None,
+        },
     };
+    let cfg_user_unjudged = cfg.user.as_ref().is_some_and(|(_, u)| u.intents.is_empty());
     let outcome = runner::run(&cfg).into_diagnostic()?;
     let s = &outcome.summary;
+    if cfg_user_unjudged {
+        println!(
+            "(one pair from {}, not judged: REA and intent need --intent; the metrics and the interpreted intents are in results.jsonl)\n",
+            args.scenario
+                .as_deref()
+                .map_or(String::new(), |p| p.display().to_string())
+        );
+    }
     println!("## Table 1: methods\n\n{}", report::table1(s));
     println!("## Table 2: ablations\n\n{}", report::table2(s));
     println!("## Timing\n\n{}", report::timing(&s.timing));

@@ -340,7 +340,9 @@ pub fn recorded_table(w: &RecordedWindow) -> String {
         ..Default::default()
     };
     let mut out = table1(&s);
-    out.push_str("\n| method | runs ended at the map's edge | hand-overs per run |\n|---|---|---|\n");
+    out.push_str(
+        "\n| method | runs ended at the map's edge | hand-overs per run |\n|---|---|---|\n",
+    );
     for (m, n) in &w.map_end {
         let _ = writeln!(
             out,

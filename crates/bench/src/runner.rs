@@ -148,6 +148,9 @@ pub struct RunConfig {
     /// The folder of recordings the `real` split is built from
     /// ([`dataset::real::real_dir`] when `None`).
     pub real_data: Option<PathBuf>,
+    /// One pair from the user's own file instead of a split
+    /// (`run --scenario FILE --instruction TEXT`).
+    pub user: Option<(PathBuf, dataset::user::UserPair)>,
 }
 
 /// One run to do.
@@ -226,7 +229,11 @@ pub fn read_results(path: &Path) -> Result<(Vec<RunRecord>, Vec<String>), BenchE
 /// Runs the selection. See the module docs.
 pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     let started = Instant::now();
-    let (mut pairs, mut built) = if cfg.split == Split::Real {
+    let (mut pairs, mut built) = if let Some((path, ask)) = &cfg.user {
+        let (pair, scenario) = dataset::user::build(path, ask)?;
+        let name = scenario.name.clone();
+        (vec![pair], Some(BTreeMap::from([(name, scenario)])))
+    } else if cfg.split == Split::Real {
         let dir = dataset::real::real_dir(&cfg.data_dir, cfg.real_data.as_deref());
         let real = dataset::real::build(&dir, &cfg.data_dir)?;
         if cfg.progress {
@@ -337,12 +344,10 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
                 Some(s) => Ok(s.clone()),
                 None => dataset::load_scenario(&cfg.data_dir, name),
             };
-            let r = scenario
-                .map_err(|e| e.to_string())
-                .and_then(|s| {
-                    let map = s.build_map().map_err(|e| e.to_string())?;
-                    Ok((Arc::new(s), Arc::new(map)))
-                });
+            let r = scenario.map_err(|e| e.to_string()).and_then(|s| {
+                let map = s.build_map().map_err(|e| e.to_string())?;
+                Ok((Arc::new(s), Arc::new(map)))
+            });
             (name.to_string(), r)
         })
         .collect();
@@ -587,7 +592,12 @@ fn real_run(
     let m = point_sim::metrics::evaluate(&window, map, scenario.expert.as_deref(), &scenario.route);
     let r = realization::evaluate(&window, eval_ctx, expected, Safety::of(&m));
     Some(crate::record::RealRun {
-        ended: if sim.at_map_end() { "map_end" } else { "horizon" }.into(),
+        ended: if sim.at_map_end() {
+            "map_end"
+        } else {
+            "horizon"
+        }
+        .into(),
         recorded_steps: recorded as u32,
         window: crate::record::WindowScores {
             steps: n as u32,
@@ -603,7 +613,17 @@ fn real_run(
 /// errors end up in the record.
 fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
     let mut rec = drive_run(job, inputs);
-    attach_label(&mut rec, &inputs.pairs[job.pair]);
+    let pair = &inputs.pairs[job.pair];
+    attach_label(&mut rec, pair);
+    if pair.intents.is_empty() {
+        // A user's pair without intents is not judged.
+        rec.realization = realization::Realization::not_run(0);
+        rec.intent_correct = None;
+        if let Some(r) = rec.real.as_mut() {
+            r.window.realized = false;
+            r.window.failure = None;
+        }
+    }
     rec
 }
 

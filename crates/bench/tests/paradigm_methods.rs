@@ -50,6 +50,7 @@ fn config(
         out_dir: tmp(name),
         progress: false,
         real_data: None,
+        user: None,
     }
 }
 

@@ -24,6 +24,7 @@
 //!   (`data/point/pairs.jsonl`).
 //! - [`real`] builds the run-time `real` split from recorded NGSIM traffic
 //!   (CommonRoad files, through `point-import`).
+//! - [`user`] makes one pair from a user's own file (`run --scenario`).
 //! - [`splits`] names the splits (`test`, `tune`, `dev`, `smoke`, and the run-time `real`)
 //!   and loads them ([`load_split`]).
 //! - [`regen`] rewrites every generated file byte for byte ([`regenerate`])
@@ -50,6 +51,7 @@ pub mod start;
 #[cfg(test)]
 pub(crate) mod test_scenes;
 pub mod traffic;
+pub mod user;
 
 pub use generator::GENERATOR_VERSION;
 pub use instructions::{

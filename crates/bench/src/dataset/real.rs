@@ -199,7 +199,10 @@ pub fn candidates(s: &Scenario, map: &LaneGraph) -> Vec<u32> {
         .iter()
         .filter_map(|a| {
             let st = a.recording.at(0)?;
-            Some((a.id, point_sim::OrientedBox::new(st.pose, a.length, a.width)))
+            Some((
+                a.id,
+                point_sim::OrientedBox::new(st.pose, a.length, a.width),
+            ))
         })
         .collect();
     let mut found: Vec<(f64, u32)> = s
@@ -347,7 +350,8 @@ fn scenes_of(
         }
         s.metadata
             .insert(META_START_LANES.into(), serde_json::json!([lane]));
-        s.metadata.insert(META_EGO_LANE.into(), serde_json::json!(lane));
+        s.metadata
+            .insert(META_EGO_LANE.into(), serde_json::json!(lane));
         s.metadata.insert(
             META_REAL.into(),
             serde_json::json!({

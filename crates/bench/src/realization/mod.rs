@@ -569,7 +569,13 @@ pub fn expected_for<'a>(
     scenario: &'a Scenario,
     map: &'a LaneGraph,
 ) -> Result<(Vec<Expected>, EvalContext<'a>), LabelError> {
-    let steps = label::expand(label.intents, label.road)?;
+    // No intents (a user's pair run without `--intent`): nothing to
+    // expect, and the run is reported as not judged.
+    let steps = if label.intents.is_empty() {
+        Vec::new()
+    } else {
+        label::expand(label.intents, label.road)?
+    };
     let specs = IntentSpec::with_params(label.intents, label.target_speed_mps, label.place);
     let ctx = EvalContext {
         map,

@@ -99,7 +99,9 @@ pub fn route_reference(map: &LaneGraph, route: &[LaneId], start: &[Pose]) -> Opt
 /// the expert is on no lane.
 pub fn expert_route(map: &LaneGraph, expert: &[Pose]) -> Vec<LaneId> {
     let beside = |a: LaneId, b: LaneId| {
-        map.chain(a, true).chain(map.chain(a, false)).any(|n| n == b)
+        map.chain(a, true)
+            .chain(map.chain(a, false))
+            .any(|n| n == b)
     };
     let mut lanes: Vec<LaneId> = Vec::new();
     for p in expert {
