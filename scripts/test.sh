@@ -7,10 +7,10 @@
 #
 # Switches (environment):
 #   POINT_SKIP_PYTHON=1     skip the Python parity tests (tests/python: venv
-#                           from scripts/python-env.sh, release point-bench)
+#                           from scripts/python-env.sh, the point-bench of the tests)
 #   POINT_VENV=DIR          their venv (default: ~/.cache/point/venv)
 #   POINT_BENCH=EXE         the point-bench they run (default: built here,
-#                           $CARGO_TARGET_DIR/release/point-bench)
+#                           $CARGO_TARGET_DIR/debug/point-bench, built by the workspace tests)
 #   POINT_SKIP_LOCAL_LLM=1  skip installing llama-server and its e2e test
 #   POINT_SKIP_FUZZ=1       skip the cargo-fuzz smoke runs
 #   POINT_SHARED_DATA=DIR   where the shared third-party data lives
@@ -30,8 +30,9 @@ if [ "${POINT_SKIP_PYTHON:-0}" != 1 ]; then
   venv="${POINT_VENV:-$HOME/.cache/point/venv}"
   if [ -z "${POINT_BENCH:-}" ]; then
     # Always built (a no-op when fresh): a cached binary may be stale.
-    cargo build --release -p point-bench --locked
-    export POINT_BENCH="$CARGO_TARGET_DIR/release/point-bench"
+    # The test build: `cargo test --workspace` above built it already.
+    cargo build -p point-bench --locked
+    export POINT_BENCH="$CARGO_TARGET_DIR/debug/point-bench"
   fi
   # Exit 5 (no tests collected) is a failure too, like every non-zero code.
   pytest_rc=0

@@ -18,8 +18,8 @@ Environment:
   POINT_SHARED_DATA  shared data root (default: <repo>/../shared/data); the
                      tests fail, never skip, when its commonroad/ is missing
   POINT_BENCH        the point-bench binary (default:
-                     $CARGO_TARGET_DIR/release/point-bench, else
-                     ~/.cache/point/target/release/point-bench)
+                     $CARGO_TARGET_DIR/debug/point-bench, else
+                     ~/.cache/point/target/debug/point-bench)
 """
 
 from __future__ import annotations
@@ -56,8 +56,8 @@ def bench_path() -> Path:
     if os.environ.get("POINT_BENCH"):
         return Path(os.environ["POINT_BENCH"])
     if os.environ.get("CARGO_TARGET_DIR"):
-        return Path(os.environ["CARGO_TARGET_DIR"]) / "release" / "point-bench"
-    return Path.home() / ".cache" / "point" / "target" / "release" / "point-bench"
+        return Path(os.environ["CARGO_TARGET_DIR"]) / "debug" / "point-bench"
+    return Path.home() / ".cache" / "point" / "target" / "debug" / "point-bench"
 
 
 def xml_files() -> list[Path]:
@@ -79,7 +79,7 @@ def _bench() -> str:
     if not (exe.is_file() and os.access(exe, os.X_OK)):
         pytest.fail(
             f"point-bench binary {exe} is missing or not executable "
-            "(build it with `cargo build --release -p point-bench --locked`, "
+            "(build it with `cargo build -p point-bench --locked`, "
             "or set POINT_BENCH)",
             pytrace=False,
         )

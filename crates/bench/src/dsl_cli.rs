@@ -12,7 +12,6 @@
 use miette::{IntoDiagnostic, WrapErr};
 use point_schedule_dsl::diagnostic::{Diagnostic, Severity, render_text, to_json};
 use point_schedule_dsl::{Context, Document, LoadError};
-use point_sim::Scenario;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -41,7 +40,11 @@ fn context(scenario: Option<&Path>) -> miette::Result<Context> {
     let Some(path) = scenario else {
         return Ok(Context::unknown());
     };
-    let scenario = Scenario::load(path)
+    let opts = point_import::Options {
+        stitch: true,
+        ..point_import::Options::default()
+    };
+    let scenario = point_import::import(path, None, &opts)
         .into_diagnostic()
         .wrap_err("cannot load the scenario")?;
     let map = scenario
