@@ -39,7 +39,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the benchmark (the default).
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Check a schedule (.dsl text or .json); exit 0 when clean, 1 on errors.
     Check {
         /// The schedule file.
@@ -262,7 +262,7 @@ fn main() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         None => run(cli.run),
-        Some(Command::Run(args)) => run(args),
+        Some(Command::Run(args)) => run(*args),
         Some(Command::Check {
             file,
             scenario,

@@ -300,7 +300,7 @@ fn window_records(records: &[RunRecord]) -> Vec<RunRecord> {
         .filter_map(|r| {
             let w = &r.real.as_ref()?.window;
             let mut c = r.clone();
-            c.scores = w.scores.clone();
+            c.scores = w.scores;
             c.realization.realized = w.realized;
             Some(c)
         })

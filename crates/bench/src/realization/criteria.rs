@@ -40,8 +40,6 @@ fn lane_here(map: &LaneGraph, center: &Pose) -> Option<LaneHit> {
     map.lane_at(center)
 }
 
-/// The lane across the road from `from` whose index is `index`, if any.
-
 /// The first step whose label cannot be met in this scene: a lane the road
 /// does not have (counted where the ego starts) or a change that does not
 /// go to the next lane, a place the scenario does not have, or an overtake
