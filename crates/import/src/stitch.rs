@@ -6,8 +6,13 @@
 //! on stitched maps ([`crate::Options::stitch`]).
 //!
 //! **Rule.** Lane `a` is joined with `b` when `b` is `a`'s only successor,
-//! `a` is `b`'s only predecessor, both are ordinary lanes (not connectors)
-//! and their ends meet (within [`JOIN_TOLERANCE`]). A chain keeps the id of
+//! `a` is `b`'s only predecessor, both are ordinary lanes (not connectors),
+//! their ends meet (within [`JOIN_TOLERANCE`]), and their neighbours
+//! continue alongside: on each side either neither has a neighbour, or
+//! `b`'s is the only successor of `a`'s. So a lane is cut where a lane
+//! appears or ends beside it (a turn pocket, an auxiliary lane, a lane
+//! drop), and the lane index counted from the right is right on every
+//! joined lane, over its whole length. A chain keeps the id of
 //! its first lane; centerlines and boundaries are concatenated, the width
 //! is the length-weighted mean and the speed limit the lowest along the
 //! chain. A chain's neighbour on a side is the chain that holds the
@@ -76,11 +81,20 @@ pub fn stitch(map: &MapSpec) -> Stitched {
             };
             let j = *index.get(b)?;
             let b = &lanes[j];
+            let alongside = |na: Option<LaneId>, nb: Option<LaneId>| match (na, nb) {
+                (None, None) => true,
+                (Some(na), Some(nb)) => index
+                    .get(&na)
+                    .is_some_and(|&k| lanes[k].successors.as_slice() == [nb]),
+                _ => false,
+            };
             (b.predecessors.as_slice() == [a.id]
                 && a.kind == LaneKind::Lane
                 && b.kind == LaneKind::Lane
                 && b.id != a.id
-                && meets(a, b))
+                && meets(a, b)
+                && alongside(a.left, b.left)
+                && alongside(a.right, b.right))
             .then_some(j)
         })
         .collect();
@@ -303,6 +317,34 @@ mod tests {
         assert_eq!(s.map.lanes.len(), 4);
         let l0 = s.map.lanes.iter().find(|l| l.id == LaneId(0)).unwrap();
         assert_eq!(l0.successors, vec![LaneId(10), LaneId(11)]);
+    }
+
+    #[test]
+    fn a_lane_appearing_beside_cuts_the_lane_so_indices_hold() {
+        let mut m = sections();
+        // A third lane (id 20) appears on the right of lane 10 only.
+        let mut aux = m.lanes[2].clone();
+        aux.id = LaneId(20);
+        aux.left = Some(LaneId(10));
+        aux.right = None;
+        aux.predecessors = vec![];
+        let pts: Vec<Vec2> = aux
+            .centerline
+            .points()
+            .iter()
+            .map(|p| p - Vec2::new(0.0, 3.5))
+            .collect();
+        aux.centerline = Polyline::new(pts).unwrap();
+        m.lanes[2].right = Some(LaneId(20));
+        m.lanes.push(aux);
+        let s = stitch(&m);
+        // Lanes 0 and 10 stay apart: 10 has a right neighbour, 0 has none.
+        let ids: Vec<u32> = s.map.lanes.iter().map(|l| l.id.0).collect();
+        assert!(ids.contains(&0) && ids.contains(&10), "{ids:?}");
+        let g = point_sim::LaneGraph::new(s.map).unwrap();
+        assert_eq!(g.lane_index(LaneId(0)), 0);
+        assert_eq!(g.lane_index(LaneId(10)), 1);
+        assert_eq!(g.lane_index(LaneId(20)), 0);
     }
 
     #[test]
