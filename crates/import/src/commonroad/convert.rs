@@ -37,7 +37,7 @@
 //!   box) and their kind ([`crate::kinds::commonroad_kind`]). A state
 //!   without orientation takes the direction of motion, one without
 //!   velocity the finite-difference speed. Static obstacles become
-//!   `static_object`s that stay put for the whole scenario.
+//!   `static_object`s held at their first state for the whole scenario.
 //! - **Ego.** The first planning problem's initial state, whose position
 //!   CommonRoad gives for the vehicle's centre, moved back to the
 //!   Pacifica's rear axle; no expert. Or, with [`EgoChoice::Agent`], a
