@@ -383,6 +383,9 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         writeln!(file).map_err(io_err(&results_path))?;
     }
     let writer = Mutex::new(std::io::BufWriter::new(file));
+    // Piped to a file, the bar draws nothing: print a plain line instead.
+    let plain = cfg.progress && !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let ticker = Mutex::new(PlainProgress::new(todo.len()));
     let bar = if cfg.progress {
         let b = indicatif::ProgressBar::new(todo.len() as u64);
         b.set_style(
@@ -419,6 +422,9 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
                         .get_or_insert(io_err(&results_path)(e));
                 }
                 bar.inc(1);
+                if plain {
+                    ticker.lock().expect("ticker lock").tick();
+                }
                 rec
             })
             .collect()
@@ -462,6 +468,53 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         summary,
         resumed,
     })
+}
+
+/// Progress for a stderr that is not a terminal: one line about every
+/// [`PLAIN_PROGRESS_EVERY`] — runs done, runs per second and ETA. Wall
+/// time only reaches stderr, never a record.
+struct PlainProgress {
+    total: usize,
+    done: usize,
+    started: Instant,
+    last: Instant,
+}
+
+/// How often the plain progress line is printed (s).
+pub const PLAIN_PROGRESS_EVERY: f64 = 10.0;
+
+impl PlainProgress {
+    fn new(total: usize) -> Self {
+        let now = Instant::now();
+        PlainProgress {
+            total,
+            done: 0,
+            started: now,
+            last: now,
+        }
+    }
+
+    fn tick(&mut self) {
+        self.done += 1;
+        if self.last.elapsed().as_secs_f64() < PLAIN_PROGRESS_EVERY && self.done < self.total {
+            return;
+        }
+        self.last = Instant::now();
+        eprintln!("{}", self.line(self.started.elapsed().as_secs_f64()));
+    }
+
+    /// The line after `elapsed` seconds.
+    fn line(&self, elapsed: f64) -> String {
+        let rate = self.done as f64 / elapsed.max(1e-9);
+        let left = (self.total.saturating_sub(self.done) as f64 / rate.max(1e-9)).round() as u64;
+        format!(
+            "point-bench: {}/{} runs, {rate:.2} runs/s, ETA {}m {:02}s",
+            self.done,
+            self.total,
+            left / 60,
+            left % 60
+        )
+    }
 }
 
 fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
@@ -733,4 +786,32 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
         llm_wall_ms: rec.timing.llm_wall_ms,
     };
     rec
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plain_progress_line_gives_runs_rate_and_eta() {
+        let mut p = PlainProgress::new(100);
+        p.done = 25;
+        // 25 runs in 10 s: 2.5 runs/s, 75 left: 30 s.
+        assert_eq!(
+            p.line(10.0),
+            "point-bench: 25/100 runs, 2.50 runs/s, ETA 0m 30s"
+        );
+        p.done = 10;
+        // 10 runs in 60 s: 90 left at 1/6 runs/s = 540 s = 9 min.
+        assert_eq!(
+            p.line(60.0),
+            "point-bench: 10/100 runs, 0.17 runs/s, ETA 9m 00s"
+        );
+        // 119.6 s left rounds to 2m 00s, not 1m 60s.
+        p.done = 50;
+        assert_eq!(
+            p.line(119.6),
+            "point-bench: 50/100 runs, 0.42 runs/s, ETA 2m 00s"
+        );
+    }
 }
