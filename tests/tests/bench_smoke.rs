@@ -23,6 +23,7 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         progress: false,
         real_data: None,
         user: None,
+        shard: None,
     }
 }
 
@@ -150,4 +151,64 @@ fn results_are_identical_for_any_thread_count_and_resume_skips() {
     assert_eq!(redo_lines, b_lines);
     let _ = std::fs::remove_dir_all(&a_dir);
     let _ = std::fs::remove_dir_all(&b_dir);
+}
+
+/// `--shard i/N` splits the selection into disjoint parts, and `merge`
+/// joins their directories into the records of one unsharded run.
+#[test]
+fn shards_merge_into_the_unsharded_results() {
+    let methods = vec![
+        Method::Idm { safety: false },
+        Method::LogReplay { safety: false },
+    ];
+    let whole_dir = tmp("whole");
+    let whole = runner::run(&config(whole_dir.clone(), methods.clone(), 2, Some(7))).unwrap();
+    assert_eq!(whole.records.len(), 14);
+    let mut parts = Vec::new();
+    let mut counted = 0;
+    for i in 1..=3 {
+        let dir = tmp(&format!("shard{i}"));
+        let mut cfg = config(dir.clone(), methods.clone(), 1, Some(7));
+        cfg.shard = Some(runner::Shard::parse(&format!("{i}/3")).unwrap());
+        counted += runner::run(&cfg).unwrap().records.len();
+        parts.push(dir);
+    }
+    // 7 pairs over 3 shards: 3 + 2 + 2 pairs, 2 methods each.
+    assert_eq!(counted, 14);
+    let merged_dir = tmp("merged");
+    let merged = runner::merge(&parts, &merged_dir).unwrap();
+    let a: Vec<String> = whole.records.into_iter().map(strip_timing).collect();
+    let b: Vec<String> = merged.records.into_iter().map(strip_timing).collect();
+    assert_eq!(a, b);
+    assert_eq!(
+        std::fs::read_to_string(merged_dir.join("table.md"))
+            .unwrap()
+            .lines()
+            .find(|l| l.starts_with("| idm |")),
+        std::fs::read_to_string(whole_dir.join("table.md"))
+            .unwrap()
+            .lines()
+            .find(|l| l.starts_with("| idm |"))
+    );
+    // Merging a directory with itself is fine; a conflicting record is not.
+    let self_dir = tmp("self");
+    runner::merge(&[parts[0].clone(), parts[0].clone()], &self_dir).unwrap();
+    let path = parts[1].join("results.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut r: RunRecord = serde_json::from_str(&lines[0]).unwrap();
+    r.steps += 1;
+    lines[0] = serde_json::to_string(&r).unwrap();
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let mut conflicting = parts.clone();
+    conflicting.push(whole_dir.clone());
+    let conflict_dir = tmp("conflict");
+    let err = runner::merge(&conflicting, &conflict_dir).unwrap_err();
+    assert!(err.to_string().contains("differs between"), "{err}");
+    for d in parts
+        .iter()
+        .chain([&whole_dir, &merged_dir, &self_dir, &conflict_dir])
+    {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }

@@ -76,6 +76,7 @@ fn the_real_split_has_200_pairs_on_both_road_kinds_and_runs_without_crashing() {
         progress: false,
         real_data: Some(dir),
         user: None,
+        shard: None,
     };
     let outcome = runner::run(&cfg).expect("the real split runs");
     assert_eq!(outcome.records.len(), 2 * limit);

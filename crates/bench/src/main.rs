@@ -88,6 +88,15 @@ enum Command {
         #[command(flatten)]
         opts: import_cli::ImportOptions,
     },
+    /// Join the output directories of `run --shard` parts (or any runs of one dataset) into one.
+    Merge {
+        /// The directories to join.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the joined results, summary and tables.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Dataset maintenance: regenerate or verify the committed files.
     Dataset {
         #[command(subcommand)]
@@ -175,6 +184,9 @@ struct RunArgs {
     /// Take this recorded vehicle of the --scenario file as the ego.
     #[arg(long)]
     ego_agent: Option<u32>,
+    /// Run only part i of N of the selected pairs (deterministic, for Slurm-style arrays); join the output directories with `point-bench merge`.
+    #[arg(long, value_name = "i/N")]
+    shard: Option<String>,
 }
 
 fn parse_split(s: &str) -> Result<Split> {
@@ -213,6 +225,12 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         out_dir: args.out.clone(),
         progress: !args.quiet,
         real_data: args.real_data.clone(),
+        shard: args
+            .shard
+            .as_deref()
+            .map(runner::Shard::parse)
+            .transpose()
+            .map_err(|e| miette!("--shard: {e}"))?,
         user: match (&args.scenario, &args.instruction) {
             (Some(path), Some(text)) => Some((
                 path.clone(),
@@ -289,6 +307,20 @@ fn main() -> Result<ExitCode> {
             raw,
             opts,
         }) => import_cli::inspect(&file, input_format.as_deref(), format, raw, &opts),
+        Some(Command::Merge { dirs, out }) => {
+            let outcome = runner::merge(&dirs, &out).into_diagnostic()?;
+            println!(
+                "## Table 1: methods\n\n{}",
+                report::table1(&outcome.summary)
+            );
+            println!(
+                "Merged {} runs from {} directories into {}/{{results.jsonl,summary.json,table.md,table.csv}}",
+                outcome.records.len(),
+                dirs.len(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         Some(Command::Dataset { action, data }) => match action {
             DatasetAction::Regenerate => {
                 let report = dataset::regenerate(&data).into_diagnostic()?;

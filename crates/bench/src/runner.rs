@@ -151,6 +151,44 @@ pub struct RunConfig {
     /// One pair from the user's own file instead of a split
     /// (`run --scenario FILE --instruction TEXT`).
     pub user: Option<(PathBuf, dataset::user::UserPair)>,
+    /// Run only this shard of the selected pairs (`--shard i/N`).
+    pub shard: Option<Shard>,
+}
+
+/// One of `count` deterministic parts of a selection (`--shard i/N`, for
+/// Slurm-style arrays): the pairs whose position in the selection (after
+/// filters and `--limit`, in id order) is `index − 1` modulo `count`.
+/// [`merge`] joins the shards' output directories.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which part, from 1.
+    pub index: usize,
+    /// How many parts.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `i/N` with 1 ≤ i ≤ N.
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("`{s}`: expected i/N, e.g. 2/8"))?;
+        let num = |t: &str| {
+            t.trim()
+                .parse::<usize>()
+                .map_err(|_| format!("`{s}`: `{t}` is not a whole number"))
+        };
+        let (index, count) = (num(i)?, num(n)?);
+        if count == 0 || index == 0 || index > count {
+            return Err(format!("`{s}`: needs 1 <= i <= N"));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Whether the pair at position `k` of the selection is in this shard.
+    pub fn takes(&self, k: usize) -> bool {
+        k % self.count == self.index - 1
+    }
 }
 
 /// One run to do.
@@ -262,6 +300,14 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     pairs.retain(|p| cfg.filters.iter().all(|f| f.matches(p)));
     if let Some(n) = cfg.limit {
         pairs.truncate(n);
+    }
+    if let Some(shard) = cfg.shard {
+        pairs = pairs
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| shard.takes(*k))
+            .map(|(_, p)| p)
+            .collect();
     }
     if pairs.is_empty() {
         return Err(BenchError::Selection(
@@ -467,6 +513,105 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         records: selected,
         summary,
         resumed,
+    })
+}
+
+/// A record without its wall-clock figures, for comparing runs.
+fn without_timing(r: &RunRecord) -> RunRecord {
+    RunRecord {
+        timing: Timing::default(),
+        ..r.clone()
+    }
+}
+
+/// Joins the output directories of shards (or of any runs of one dataset)
+/// into `out`: every record once, sorted by key, with `summary.json`,
+/// `table.md`, `table.csv` and `run.json`. Refused when the directories
+/// come from different datasets or prompt versions, or when one key has
+/// two different records (timing aside).
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Outcome, BenchError> {
+    if dirs.is_empty() {
+        return Err(BenchError::Selection(
+            "merge needs at least one directory".into(),
+        ));
+    }
+    let mut provenance: Option<(crate::provenance::Provenance, PathBuf)> = None;
+    let mut by_key: BTreeMap<String, (RunRecord, PathBuf)> = BTreeMap::new();
+    let mut wall: f64 = 0.0;
+    let mut threads = 0;
+    for dir in dirs {
+        let run_json = dir.join(crate::provenance::PROVENANCE_FILE);
+        let text = std::fs::read_to_string(&run_json).map_err(io_err(&run_json))?;
+        let p: crate::provenance::Provenance =
+            serde_json::from_str(&text).map_err(|e| BenchError::Io {
+                path: run_json.display().to_string(),
+                source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+            })?;
+        match &provenance {
+            None => provenance = Some((p, dir.clone())),
+            Some((first, from)) => {
+                if first.dataset_hash != p.dataset_hash || first.prompt_version != p.prompt_version
+                {
+                    return Err(BenchError::Selection(format!(
+                        "{} and {} were run on different datasets or prompt versions; they cannot be merged",
+                        from.display(),
+                        dir.display()
+                    )));
+                }
+            }
+        }
+        let (records, bad) = read_results(&dir.join("results.jsonl"))?;
+        for b in &bad {
+            eprintln!("warning: skipping unreadable result line {b}");
+        }
+        for r in records {
+            match by_key.get(&r.key) {
+                Some((prev, from)) if without_timing(prev) != without_timing(&r) => {
+                    return Err(BenchError::Selection(format!(
+                        "run {} differs between {} and {}",
+                        r.key,
+                        from.display(),
+                        dir.display()
+                    )));
+                }
+                Some(_) => {}
+                None => {
+                    by_key.insert(r.key.clone(), (r, dir.clone()));
+                }
+            }
+        }
+        if let Ok(text) = std::fs::read_to_string(dir.join("summary.json"))
+            && let Ok(s) = serde_json::from_str::<Summary>(&text)
+        {
+            wall = wall.max(s.timing.wall_s);
+            threads += s.timing.threads;
+        }
+    }
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let (provenance, _) = provenance.expect("at least one directory");
+    if let Some(warning) = provenance.check_resume(out)? {
+        eprintln!("warning: {warning}");
+    }
+    let records: Vec<RunRecord> = by_key.into_values().map(|(r, _)| r).collect();
+    let mut text = String::new();
+    for r in &records {
+        text.push_str(&serde_json::to_string(r).expect("records serialize"));
+        text.push('\n');
+    }
+    write_atomic(&out.join("results.jsonl"), &text)?;
+    let timing = TimingBlock::of(&records, wall, threads.max(1));
+    let mut summary = report::summarize(&records, timing);
+    summary.provenance = Some(provenance);
+    write_atomic(
+        &out.join("summary.json"),
+        &(serde_json::to_string_pretty(&summary).expect("summary serializes") + "\n"),
+    )?;
+    write_atomic(&out.join("table.md"), &report::markdown(&summary))?;
+    write_atomic(&out.join("table.csv"), &report::csv(&summary))?;
+    Ok(Outcome {
+        records,
+        summary,
+        resumed: 0,
     })
 }
 
@@ -791,6 +936,20 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shards_partition_the_selection() {
+        let shards: Vec<Shard> = (1..=3)
+            .map(|i| Shard::parse(&format!("{i}/3")).unwrap())
+            .collect();
+        for k in 0..30 {
+            assert_eq!(shards.iter().filter(|s| s.takes(k)).count(), 1, "pair {k}");
+        }
+        assert!(shards[1].takes(1) && shards[1].takes(4) && !shards[1].takes(2));
+        for bad in ["0/3", "4/3", "1/0", "2", "a/3"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn the_plain_progress_line_gives_runs_rate_and_eta() {

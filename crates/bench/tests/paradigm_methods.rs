@@ -51,6 +51,7 @@ fn config(
         progress: false,
         real_data: None,
         user: None,
+        shard: None,
     }
 }
 
