@@ -160,47 +160,11 @@ pub fn import(path: &Path, opts: &Options) -> Result<Scenario, ImportError> {
 
 /// The single `log_map_archive_*.json` in the directory of `path`.
 pub fn find_map(path: &Path) -> Result<PathBuf, ImportError> {
-    let file = path.display().to_string();
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let entries =
-        std::fs::read_dir(&dir).map_err(|e| ImportError::io(&dir.display().to_string(), e))?;
-    let mut found: Vec<PathBuf> = entries
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("log_map_archive_") && n.ends_with(".json"))
-        })
-        .collect();
-    found.sort();
-    match found.len() {
-        1 => Ok(found.remove(0)),
-        0 => Err(ImportError::invalid(
-            &file,
-            "map",
-            format!(
-                "no log_map_archive_*.json beside it in {}; name the map with Options::map",
-                dir.display()
-            ),
-        )),
-        _ => Err(ImportError::invalid(
-            &file,
-            "map",
-            format!(
-                "{} map files beside it ({}); name one with Options::map",
-                found.len(),
-                found
-                    .iter()
-                    .map(|p| p.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        )),
-    }
+    crate::map_beside(path, "log_map_archive_*.json", |p| {
+        p.file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with("log_map_archive_") && n.ends_with(".json"))
+    })
 }
 
 // ---------------------------------------------------------------- tracks

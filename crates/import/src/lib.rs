@@ -161,6 +161,52 @@ impl Format {
     }
 }
 
+/// The single file beside `path` (in its folder) that `wanted` accepts: the
+/// map of formats that keep it apart. `what` describes it for the errors
+/// (`"log_map_archive_*.json"`, `"*.gpkg"`), which also say how to name
+/// the map instead (`Options::map`, `--map`).
+pub fn map_beside(
+    path: &Path,
+    what: &str,
+    wanted: impl Fn(&Path) -> bool,
+) -> Result<PathBuf, ImportError> {
+    let file = path.display().to_string();
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let entries =
+        std::fs::read_dir(&dir).map_err(|e| ImportError::io(&dir.display().to_string(), e))?;
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| wanted(p))
+        .collect();
+    found.sort();
+    match found.len() {
+        1 => Ok(found.remove(0)),
+        0 => Err(ImportError::invalid(
+            &file,
+            "map",
+            format!(
+                "no map: no {what} beside it in {}; name the map (Options::map, --map)",
+                dir.display()
+            ),
+        )),
+        n => Err(ImportError::invalid(
+            &file,
+            "map",
+            format!(
+                "{n} map files beside it ({}); name one (Options::map, --map)",
+                found
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )),
+    }
+}
+
 /// Reads `path` as `format` (detected from the extension when `None`) and
 /// returns the native scenario.
 pub fn import(

@@ -267,39 +267,9 @@ pub fn import(path: &Path, opts: &Options) -> Result<Scenario, ImportError> {
 
 /// The single `*.gpkg` in the DB's folder.
 fn find_map(db: &Path) -> Result<PathBuf, ImportError> {
-    let name = db.display().to_string();
-    let dir = match db.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let entries =
-        std::fs::read_dir(&dir).map_err(|e| ImportError::io(&dir.display().to_string(), e))?;
-    let mut found: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| e.eq_ignore_ascii_case("gpkg"))
-        })
-        .collect();
-    found.sort();
-    match found.len() {
-        1 => Ok(found.remove(0)),
-        0 => Err(ImportError::invalid(
-            &name,
-            "map",
-            format!(
-                "no map: pass the map GeoPackage (Options::map, --map) or put one *.gpkg beside the DB in {}",
-                dir.display()
-            ),
-        )),
-        n => Err(ImportError::invalid(
-            &name,
-            "map",
-            format!(
-                "{n} *.gpkg files beside the DB in {}; name the map (Options::map, --map)",
-                dir.display()
-            ),
-        )),
-    }
+    crate::map_beside(db, "*.gpkg", |p| {
+        p.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gpkg"))
+    })
 }
