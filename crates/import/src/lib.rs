@@ -96,7 +96,10 @@ pub struct Options {
     /// ([`speed_limit`]).
     pub road_type: Option<String>,
     /// Join lanelets that continue one another one to one into one lane
-    /// ([`stitch`]); off by default, so lanes keep the file's ids.
+    /// ([`stitch`]); off by default, so lanes keep the file's ids. Only the
+    /// CommonRoad importer applies it so far (its lights and stop lines move
+    /// with the lanes); nuPlan and Argoverse 2 lanes stay as the file has
+    /// them.
     pub stitch: bool,
 }
 
