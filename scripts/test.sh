@@ -11,6 +11,9 @@
 #   POINT_VENV=DIR          their venv (default: ~/.cache/point/venv)
 #   POINT_BENCH=EXE         the point-bench they run (default: built here,
 #                           $CARGO_TARGET_DIR/debug/point-bench, built by the workspace tests)
+#   POINT_SKIP_WHEEL=1      skip the Python wheel (scripts/wheel-test.sh: pip install
+#                           ./py-bindings into a fresh venv, mypy, pytest with Ray and
+#                           highway-env)
 #   POINT_SKIP_LOCAL_LLM=1  skip installing llama-server and its e2e test
 #   POINT_SKIP_FUZZ=1       skip the cargo-fuzz smoke runs
 #   POINT_SHARED_DATA=DIR   where the shared third-party data lives
@@ -41,6 +44,15 @@ if [ "${POINT_SKIP_PYTHON:-0}" != 1 ]; then
     [ "$pytest_rc" -eq 5 ] && echo "pytest collected no tests in tests/python" >&2
     exit "$pytest_rc"
   fi
+fi
+
+if [ "${POINT_SKIP_WHEEL:-0}" != 1 ]; then
+  echo "== Python wheel (pip install ./py-bindings, mypy, pytest: API, Ray, highway-env)"
+  if [ -z "${POINT_BENCH:-}" ]; then
+    cargo build -p point-bench --locked
+    export POINT_BENCH="$CARGO_TARGET_DIR/debug/point-bench"
+  fi
+  bash scripts/wheel-test.sh
 fi
 
 if [ "${POINT_SKIP_LOCAL_LLM:-0}" != 1 ] && [ -x scripts/install-llama.sh ]; then

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>) -> RunConfig {
     RunConfig {
-        data_dir: dataset::default_data_dir(),
+        data_dir: dataset::location::repository_data_dir(),
         split: Split::Smoke,
         methods,
         llms: vec![LlmSpec::Oracle],
@@ -24,6 +24,7 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         real_data: None,
         user: None,
         shard: None,
+        cancel: Default::default(),
     }
 }
 
@@ -211,4 +212,32 @@ fn shards_merge_into_the_unsharded_results() {
     {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+/// A cancelled invocation starts no run, keeps what `results.jsonl`
+/// already held, and says so; the next invocation resumes.
+#[test]
+fn a_cancelled_run_keeps_its_results_and_resumes() {
+    let out = tmp("cancel");
+    let methods = vec![Method::Idm { safety: false }];
+    let first = runner::run(&config(out.clone(), methods.clone(), 1, Some(2))).unwrap();
+    assert_eq!(first.records.len(), 2);
+    let cfg = config(out.clone(), methods.clone(), 1, Some(3));
+    cfg.cancel.cancel();
+    match runner::run(&cfg) {
+        Err(runner::BenchError::Cancelled {
+            finished,
+            remaining,
+            path,
+        }) => {
+            assert_eq!((finished, remaining), (0, 1));
+            assert!(path.ends_with("results.jsonl"), "{path}");
+        }
+        other => panic!("expected a cancellation, got {other:?}"),
+    }
+    let kept = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    assert_eq!(kept.lines().count(), 2);
+    let resumed = runner::run(&config(out.clone(), methods, 1, Some(3))).unwrap();
+    assert_eq!((resumed.records.len(), resumed.resumed), (3, 2));
+    let _ = std::fs::remove_dir_all(&out);
 }

@@ -25,7 +25,7 @@ fn commonroad_dir() -> PathBuf {
 #[test]
 fn the_real_split_has_200_pairs_on_both_road_kinds_and_runs_without_crashing() {
     let dir = commonroad_dir();
-    let data = dataset::default_data_dir();
+    let data = dataset::location::repository_data_dir();
     // Built on one thread here, on two inside the runner below: the pairs
     // must not depend on the thread count.
     let pool = rayon::ThreadPoolBuilder::new()
@@ -77,6 +77,7 @@ fn the_real_split_has_200_pairs_on_both_road_kinds_and_runs_without_crashing() {
         real_data: Some(dir),
         user: None,
         shard: None,
+        cancel: Default::default(),
     };
     let outcome = runner::run(&cfg).expect("the real split runs");
     assert_eq!(outcome.records.len(), 2 * limit);

@@ -597,6 +597,21 @@ impl SealedLabel {
             poi: pair.params.poi.clone(),
         })
     }
+
+    /// A label stated by whoever runs the method, not taken from a pair:
+    /// the intents an external simulator's user gives the oracle backend
+    /// (`Driver(intents=...)`).
+    pub fn stated(
+        intents: Vec<point_schedule_dsl::intent::Intent>,
+        target_speed_mps: Option<f64>,
+        poi: Option<String>,
+    ) -> SealedLabel {
+        SealedLabel(Label {
+            intents,
+            target_speed_mps,
+            poi,
+        })
+    }
 }
 
 #[cfg(test)]

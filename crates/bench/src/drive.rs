@@ -52,6 +52,9 @@ pub(crate) struct Drive<'a> {
     pub rec: &'a mut RunRecord,
     /// The trace summary being filled.
     pub trace: &'a mut TraceSummary,
+    /// The schedule interpreter's full decision trace, for the methods
+    /// that run one (`ours`).
+    pub decisions: &'a mut Option<point_schedule_dsl::trace::Trace>,
 }
 
 impl Drive<'_> {

@@ -49,9 +49,9 @@ pub struct InterpretArgs {
     /// Instructions interpreted at once (default: the number of cores).
     #[arg(short = 'j', long)]
     jobs: Option<usize>,
-    /// Dataset directory (the oracle's labels are its instructions.jsonl).
-    #[arg(long, default_value_os_t = dataset::default_data_dir())]
-    data: PathBuf,
+    /// Dataset directory (the oracle's labels are its instructions.jsonl; default: $POINT_DATA, else the installed or repository copy).
+    #[arg(long)]
+    data: Option<PathBuf>,
 }
 
 /// The diagnostic of a malformed input line, pointing at the line.
@@ -81,7 +81,9 @@ pub fn interpret(args: InterpretArgs) -> Result<ExitCode> {
         .with_max_tokens(args.max_tokens);
     let interpreter: Box<dyn Interpreter> = match &spec {
         LlmSpec::Oracle => {
-            let labels = args.data.join("instructions.jsonl");
+            let data =
+                dataset::location::data_dir(args.data.as_deref()).map_err(|e| miette!("{e}"))?;
+            let labels = data.join("instructions.jsonl");
             Box::new(Explained(
                 OracleInterpreter::load(&labels).map_err(|e| miette!("oracle labels: {e}"))?,
             ))

@@ -52,40 +52,72 @@ pub fn interpret(
     ctx: &Context,
     with_context: bool,
 ) -> (Option<CheckedSchedule>, Interpretation) {
-    let interpreter = backends.interpreter(llm, instruction, label);
-    let record =
-        backends.block_on(interpreter.interpret(instruction, Some(scene), ctx, with_context));
-    let calls = (record.calls.len() as u32).max(1);
-    let behaviours = record.behaviours.clone();
-    let schedule = serde_json::to_value(&record.schedule).ok();
-    let diagnostics = record
-        .diagnostics
-        .iter()
-        .filter_map(|d| serde_json::to_value(d).ok())
-        .collect();
-    let (checked, fallback) = if record.fallback {
-        (None, true)
-    } else {
-        match CheckedSchedule::new(record.schedule.clone(), ctx) {
-            Ok(c) => (Some(c), false),
-            Err(_) => (None, true),
-        }
-    };
-    let intents = if fallback {
-        Vec::new()
-    } else {
-        record.schedule.intents.clone()
-    };
-    (
-        checked,
-        Interpretation {
-            behaviours,
-            intents,
-            schedule,
-            diagnostics,
-            fallback,
-            calls,
-            record,
-        },
+    interpret_in(
+        instruction,
+        label,
+        llm,
+        backends,
+        Some(scene),
+        ctx,
+        with_context,
     )
+}
+
+/// [`interpret`] where the scene may be unknown (only the context's facts
+/// are described: `point_bench.interpret` with a context dict).
+pub fn interpret_in(
+    instruction: &str,
+    label: &SealedLabel,
+    llm: &LlmSpec,
+    backends: &Backends,
+    scene: Option<&SceneGraph>,
+    ctx: &Context,
+    with_context: bool,
+) -> (Option<CheckedSchedule>, Interpretation) {
+    let interpreter = backends.interpreter(llm, instruction, label);
+    let record = backends.block_on(interpreter.interpret(instruction, scene, ctx, with_context));
+    Interpretation::from_record(record, ctx)
+}
+
+impl Interpretation {
+    /// The interpretation an interpreter's `record` amounts to in `ctx`,
+    /// with the schedule that runs (checked again here).
+    pub fn from_record(
+        record: InterpretationRecord,
+        ctx: &Context,
+    ) -> (Option<CheckedSchedule>, Interpretation) {
+        let calls = (record.calls.len() as u32).max(1);
+        let behaviours = record.behaviours.clone();
+        let schedule = serde_json::to_value(&record.schedule).ok();
+        let diagnostics = record
+            .diagnostics
+            .iter()
+            .filter_map(|d| serde_json::to_value(d).ok())
+            .collect();
+        let (checked, fallback) = if record.fallback {
+            (None, true)
+        } else {
+            match CheckedSchedule::new(record.schedule.clone(), ctx) {
+                Ok(c) => (Some(c), false),
+                Err(_) => (None, true),
+            }
+        };
+        let intents = if fallback {
+            Vec::new()
+        } else {
+            record.schedule.intents.clone()
+        };
+        (
+            checked,
+            Interpretation {
+                behaviours,
+                intents,
+                schedule,
+                diagnostics,
+                fallback,
+                calls,
+                record,
+            },
+        )
+    }
 }

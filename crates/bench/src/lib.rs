@@ -5,8 +5,10 @@
 //! `point-bench` binary is the command-line front end.
 
 pub mod backends;
+pub mod cancel;
 pub mod dataset;
 mod drive;
+pub mod external;
 pub mod interpretation;
 pub mod latency;
 pub mod llm_spec;

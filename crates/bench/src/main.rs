@@ -101,9 +101,9 @@ enum Command {
     Dataset {
         #[command(subcommand)]
         action: DatasetAction,
-        /// Dataset directory.
-        #[arg(long, default_value_os_t = dataset::default_data_dir())]
-        data: PathBuf,
+        /// Dataset directory (default: $POINT_DATA, else the installed or repository copy; see README).
+        #[arg(long)]
+        data: Option<PathBuf>,
     },
 }
 
@@ -157,9 +157,9 @@ struct RunArgs {
     /// Output directory.
     #[arg(long, default_value = "point-out")]
     out: PathBuf,
-    /// Dataset directory.
-    #[arg(long, default_value_os_t = dataset::default_data_dir())]
-    data: PathBuf,
+    /// Dataset directory (default: $POINT_DATA, else the installed or repository copy; see README).
+    #[arg(long)]
+    data: Option<PathBuf>,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -196,6 +196,27 @@ fn parse_split(s: &str) -> Result<Split> {
         .ok_or_else(|| miette!("unknown split `{s}`; expected test, tune, dev, smoke or real"))
 }
 
+/// The cancellation token of this invocation, set by SIGINT or SIGTERM
+/// (Ctrl-C): runs under way finish and are kept, no new run starts. A
+/// second signal exits at once with 130.
+fn cancel_on_signals() -> point_bench::cancel::Cancel {
+    let cancel = point_bench::cancel::Cancel::new();
+    let token = cancel.clone();
+    let handler = ctrlc::set_handler(move || {
+        if token.is_cancelled() {
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\npoint-bench: interrupted; finishing the runs under way (Ctrl-C again to quit now)"
+        );
+        token.cancel();
+    });
+    if let Err(e) = handler {
+        eprintln!("warning: Ctrl-C will not stop point-bench cleanly: {e}");
+    }
+    cancel
+}
+
 fn run(args: RunArgs) -> Result<ExitCode> {
     let mut methods = Method::parse_list(&args.methods).map_err(|e| miette!("--methods: {e}"))?;
     if args.no_context && !methods.contains(&Method::Ours { context: false }) {
@@ -212,7 +233,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let cfg = RunConfig {
-        data_dir: args.data,
+        data_dir: dataset::location::data_dir(args.data.as_deref()).into_diagnostic()?,
         split: parse_split(&args.split)?,
         methods,
         llms,
@@ -225,6 +246,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         out_dir: args.out.clone(),
         progress: !args.quiet,
         real_data: args.real_data.clone(),
+        cancel: cancel_on_signals(),
         shard: args
             .shard
             .as_deref()
@@ -249,7 +271,13 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         },
     };
     let cfg_user_unjudged = cfg.user.as_ref().is_some_and(|(_, u)| u.intents.is_empty());
-    let outcome = runner::run(&cfg).into_diagnostic()?;
+    let outcome = match runner::run(&cfg) {
+        Err(e @ runner::BenchError::Cancelled { .. }) => {
+            eprintln!("point-bench: {e}");
+            return Ok(ExitCode::from(130));
+        }
+        r => r.into_diagnostic()?,
+    };
     let s = &outcome.summary;
     if cfg_user_unjudged {
         println!(
@@ -321,17 +349,20 @@ fn main() -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Some(Command::Dataset { action, data }) => match action {
-            DatasetAction::Regenerate => {
-                let report = dataset::regenerate(&data).into_diagnostic()?;
-                println!("{report:?}");
-                Ok(ExitCode::SUCCESS)
+        Some(Command::Dataset { action, data }) => {
+            let data = dataset::location::data_dir(data.as_deref()).into_diagnostic()?;
+            match action {
+                DatasetAction::Regenerate => {
+                    let report = dataset::regenerate(&data).into_diagnostic()?;
+                    println!("{report:?}");
+                    Ok(ExitCode::SUCCESS)
+                }
+                DatasetAction::Verify => {
+                    dataset::verify(&data).into_diagnostic()?;
+                    println!("dataset in {} reproduces byte for byte", data.display());
+                    Ok(ExitCode::SUCCESS)
+                }
             }
-            DatasetAction::Verify => {
-                dataset::verify(&data).into_diagnostic()?;
-                println!("dataset in {} reproduces byte for byte", data.display());
-                Ok(ExitCode::SUCCESS)
-            }
-        },
+        }
     }
 }

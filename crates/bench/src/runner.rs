@@ -9,6 +9,7 @@
 //! Records are identical for any `-j`.
 
 use crate::backends::{Backends, SealedLabel};
+use crate::cancel::Cancel;
 use crate::dataset::{self, Pair, Split};
 use crate::drive::Drive;
 use crate::latency::Latency;
@@ -18,10 +19,11 @@ use crate::record::{LlmUsage, RunRecord, Scores, Timing, TraceSummary};
 use crate::report::{self, Summary, TimingBlock};
 use point_controller::{LqrConfig, LqrTracker};
 use point_planners::baselines::{IdmPlanner, LogReplay, PdmClosed, SinglePlanner};
-use point_planners::closed_loop::ClosedLoop;
+use point_planners::closed_loop::{ClosedLoop, RunLog};
 use point_planners::safety::{SafetyConfig, SafetyLayer};
 use point_planners::{Behaviour, EgoPlanner, PlannerCommand, PlannerConfig, PlannerStatus};
 use point_schedule_dsl::label;
+use point_schedule_dsl::trace::Trace;
 use point_sim::metrics::MetricReport;
 use point_sim::{LaneGraph, Scenario, Simulation, TrafficMode};
 use rayon::prelude::*;
@@ -56,6 +58,19 @@ pub enum BenchError {
     /// version.
     #[error(transparent)]
     Provenance(#[from] crate::provenance::ProvenanceError),
+    /// The invocation was cancelled (Ctrl-C): finished runs are kept in
+    /// `results.jsonl`, and running the same command again resumes.
+    #[error(
+        "interrupted: {finished} runs finished and kept in {path}, {remaining} not run; run the same command again to resume"
+    )]
+    Cancelled {
+        /// Runs finished in this invocation.
+        finished: usize,
+        /// Runs of the selection not started.
+        remaining: usize,
+        /// The results file they were written to.
+        path: String,
+    },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
@@ -153,6 +168,9 @@ pub struct RunConfig {
     pub user: Option<(PathBuf, dataset::user::UserPair)>,
     /// Run only this shard of the selected pairs (`--shard i/N`).
     pub shard: Option<Shard>,
+    /// Cancellation: once set, no new run starts (Ctrl-C in the CLI and
+    /// in the wheel).
+    pub cancel: Cancel,
 }
 
 /// One of `count` deterministic parts of a selection (`--shard i/N`, for
@@ -454,7 +472,10 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     let write_error: Mutex<Option<BenchError>> = Mutex::new(None);
     let new: Vec<RunRecord> = pool.install(|| {
         todo.par_iter()
-            .map(|job| {
+            .filter_map(|job| {
+                if cfg.cancel.is_cancelled() {
+                    return None;
+                }
                 let rec = match load_errors.get(&inputs.pairs[job.pair].scenario) {
                     Some(e) => failed_record(job, &inputs.pairs[job.pair], inputs.seed, e.clone()),
                     None => execute(job, &inputs),
@@ -471,7 +492,7 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
                 if plain {
                     ticker.lock().expect("ticker lock").tick();
                 }
-                rec
+                Some(rec)
             })
             .collect()
     });
@@ -494,6 +515,13 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         text.push('\n');
     }
     write_atomic(&results_path, &text)?;
+    if cfg.cancel.is_cancelled() && new.len() < todo.len() {
+        return Err(BenchError::Cancelled {
+            finished: new.len(),
+            remaining: todo.len() - new.len(),
+            path: results_path.display().to_string(),
+        });
+    }
 
     let selected: Vec<RunRecord> = all
         .into_iter()
@@ -735,7 +763,7 @@ fn attach_label(rec: &mut RunRecord, pair: &Pair) {
 
 /// The fixed command of the single-planner ablation `kind`: default
 /// parameters, speeds at the limit (the planners cap them there).
-fn single_command(kind: Behaviour) -> PlannerCommand {
+pub(crate) fn single_command(kind: Behaviour) -> PlannerCommand {
     match kind {
         Behaviour::KeepLane => PlannerCommand::KEEP_LANE,
         Behaviour::ChangeLeft => PlannerCommand::ChangeLeft { target_speed: None },
@@ -810,9 +838,25 @@ fn real_run(
 /// Executes one run and labels its record. Never panics on bad data:
 /// errors end up in the record.
 fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
-    let mut rec = drive_run(job, inputs);
     let pair = &inputs.pairs[job.pair];
-    attach_label(&mut rec, pair);
+    finish(
+        drive_pair(
+            job,
+            pair,
+            inputs.scenarios.get(&pair.scenario),
+            &inputs.backends,
+            inputs.seed,
+        ),
+        pair,
+    )
+    .record
+}
+
+/// Attaches the label to a driven run and withholds the verdict of a
+/// user's pair that states no intents.
+fn finish(mut driven: Driven, pair: &Pair) -> Driven {
+    let rec = &mut driven.record;
+    attach_label(rec, pair);
     if pair.intents.is_empty() {
         // A user's pair without intents is not judged.
         rec.realization = realization::Realization::not_run(0);
@@ -822,30 +866,97 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
             r.window.failure = None;
         }
     }
-    rec
+    driven
+}
+
+/// Everything one run leaves behind: the run record (as in
+/// `results.jsonl`), the simulation history, the closed loop's per-tick
+/// log and, for the schedule interpreter (`ours`), its decision trace.
+#[derive(Debug, Clone)]
+pub struct Driven {
+    /// The run record.
+    pub record: RunRecord,
+    /// Every observation and command of the run (`None` when the run
+    /// could not start: see `record.error`).
+    pub history: Option<point_sim::History>,
+    /// The closed loop's ticks and safety interventions.
+    pub log: RunLog,
+    /// The interpreter's trace (`ours` only).
+    pub decisions: Option<Trace>,
+}
+
+impl Driven {
+    fn failed(record: RunRecord) -> Driven {
+        Driven {
+            record,
+            history: None,
+            log: RunLog::default(),
+            decisions: None,
+        }
+    }
+}
+
+/// Runs `method` (with `llm` for the methods that read text) on one pair
+/// outside a split: `pair` on `scenario`, as the runner runs a job, and
+/// keeps the history and the decision trace. The record is the one
+/// `results.jsonl` would hold (its key as the runner spells it).
+pub fn run_pair(
+    pair: &Pair,
+    scenario: Scenario,
+    method: Method,
+    llm: Option<&LlmSpec>,
+    latency: Latency,
+    backends: &Backends,
+    seed: u64,
+) -> Driven {
+    let (llm, model, latency) = if method.uses_llm() {
+        let l = llm.cloned().unwrap_or(LlmSpec::Oracle);
+        let model = backends.model(&l);
+        (Some(l), model, latency)
+    } else {
+        (None, "-".to_string(), Latency::ZERO)
+    };
+    let job = Job {
+        key: key(pair, method, llm.as_ref(), &model, latency),
+        pair: 0,
+        method,
+        llm,
+        model,
+        latency,
+    };
+    let loaded = match scenario.build_map() {
+        Ok(map) => (Arc::new(scenario), Arc::new(map)),
+        Err(e) => return Driven::failed(failed_record(&job, pair, seed, e.to_string())),
+    };
+    finish(drive_pair(&job, pair, Some(&loaded), backends, seed), pair)
 }
 
 /// Runs one method on one pair; the record it returns has no label yet.
-fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
+fn drive_pair(
+    job: &Job,
+    pair: &Pair,
+    loaded: Option<&Loaded>,
+    backends: &Backends,
+    seed: u64,
+) -> Driven {
     let t0 = Instant::now();
-    let pair = &inputs.pairs[job.pair];
-    let mut rec = base_record(job, pair, inputs.seed);
-    let Some((base, map)) = inputs.scenarios.get(&pair.scenario) else {
+    let mut rec = base_record(job, pair, seed);
+    let Some((base, map)) = loaded else {
         rec.error = Some(format!("scenario `{}` was not loaded", pair.scenario));
-        return rec;
+        return Driven::failed(rec);
     };
     let scenario = match dataset::instantiate(base, pair.ego_lane) {
         Ok(s) => Arc::new(s),
         Err(e) => {
             rec.error = Some(e.to_string());
-            return rec;
+            return Driven::failed(rec);
         }
     };
     let (expected, eval_ctx) = match expected_for(pair, &scenario, map) {
         Ok(v) => v,
         Err(e) => {
             rec.error = Some(format!("the pair's label: {e}"));
-            return rec;
+            return Driven::failed(rec);
         }
     };
     let mut sim = Simulation::new(scenario.clone(), map.clone(), TrafficMode::AsRecorded);
@@ -856,6 +967,7 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
         .then(|| SafetyLayer::new(SafetyConfig::default()));
     let mut lp = ClosedLoop::new(safety, tracker, job.method.to_string());
     let mut trace = TraceSummary::default();
+    let mut decisions = None;
 
     match job.method {
         Method::Ours { .. }
@@ -870,16 +982,17 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
                 label: &label,
                 method: job.method,
                 llm: job.llm.as_ref(),
-                backends: &inputs.backends,
+                backends,
                 latency: rec.latency_s,
                 latency_model: job.latency,
-                seed: inputs.seed,
+                seed,
                 scenario: &scenario,
                 map,
                 sim: &mut sim,
                 lp: &mut lp,
                 rec: &mut rec,
                 trace: &mut trace,
+                decisions: &mut decisions,
             };
             let driven = match job.method {
                 Method::DiluPlus | Method::DiluPlusPlus => crate::mode2::drive(&mut drive),
@@ -889,7 +1002,7 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
             };
             if let Err(e) = driven {
                 rec.error = Some(e);
-                return rec;
+                return Driven::failed(rec);
             }
         }
         Method::Single(kind) => {
@@ -930,7 +1043,12 @@ fn drive_run(job: &Job, inputs: &Inputs) -> RunRecord {
         wall_ms: t0.elapsed().as_secs_f64() * 1e3,
         llm_wall_ms: rec.timing.llm_wall_ms,
     };
-    rec
+    Driven {
+        record: rec,
+        history: Some(sim.into_history()),
+        log: lp.into_log(),
+        decisions,
+    }
 }
 
 #[cfg(test)]

@@ -54,6 +54,12 @@ impl ScheduledPolicy {
         &self.runner
     }
 
+    /// The planner command of the last scheduled tick (`None` before the
+    /// schedule arrived: lane keeping).
+    pub fn last_planner_command(&self) -> Option<PlannerCommand> {
+        self.last_command
+    }
+
     fn command(&mut self, input: &PlanningInput<'_>) -> PlannerCommand {
         if input.observation.time + 1e-9 < self.arrival {
             return PlannerCommand::KEEP_LANE;
@@ -165,5 +171,6 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
         "running".into()
     };
     d.trace.planner_ticks = policy.planner_ticks.clone();
+    *d.decisions = Some(t.clone());
     Ok(())
 }

@@ -15,8 +15,8 @@ use point_bench::dataset::situations;
 use point_bench::dataset::splits::{self, Split};
 use point_bench::dataset::start::{self, blocking_agent, instantiate, start_lanes};
 use point_bench::dataset::{
-    DatasetError, Instruction, Intent, Pair, behaviours_for, default_data_dir, instructions,
-    load_pairs, load_split, regen, scenario_path,
+    DatasetError, Instruction, Intent, Pair, behaviours_for, instructions, load_pairs, load_split,
+    regen, scenario_path,
 };
 use point_sim::{
     AgentPolicy, EgoCommand, OrientedBox, Scenario, Simulation, TrafficMode, VehicleParams,
@@ -26,7 +26,7 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 fn data_dir() -> PathBuf {
-    default_data_dir()
+    point_bench::dataset::location::repository_data_dir()
 }
 
 fn instructions() -> &'static Vec<Instruction> {

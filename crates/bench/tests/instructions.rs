@@ -8,11 +8,12 @@
 use point_bench::dataset::instructions::{
     self, Instruction, InstructionSplit, POI_NAMES, Register, split_of,
 };
-use point_bench::dataset::{Intent, Need, default_data_dir};
+use point_bench::dataset::location::repository_data_dir;
+use point_bench::dataset::{Intent, Need};
 use std::collections::BTreeMap;
 
 fn load() -> Vec<Instruction> {
-    instructions::load_instructions(&default_data_dir().join("instructions.jsonl"))
+    instructions::load_instructions(&repository_data_dir().join("instructions.jsonl"))
         .unwrap_or_else(|e| panic!("{e}"))
 }
 

@@ -33,7 +33,7 @@ fn config(
     latency: f64,
 ) -> RunConfig {
     RunConfig {
-        data_dir: dataset::default_data_dir(),
+        data_dir: dataset::location::repository_data_dir(),
         split: Split::Smoke,
         methods,
         llms,
@@ -52,6 +52,7 @@ fn config(
         real_data: None,
         user: None,
         shard: None,
+        cancel: Default::default(),
     }
 }
 

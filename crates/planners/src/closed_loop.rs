@@ -78,8 +78,55 @@ fn push(log: &mut RunLog, tick: Tick) {
     log.interventions.extend(tick.intervention);
 }
 
-/// Builds the tick's input, plans with `plan_fn`, filters, tracks and
-/// steps the simulator.
+/// One tick's decision on a given input: what the planner reported, the
+/// safety layer's intervention, and the command for the vehicle.
+#[derive(Debug, Clone)]
+pub struct Decision {
+    /// Status the planner reported.
+    pub status: PlannerStatus,
+    /// The planner's solver figures and note.
+    pub info: PlanInfo,
+    /// The trajectory that was tracked (the safety layer's when it
+    /// intervened).
+    pub plan: Plan,
+    /// The safety layer's intervention, if any.
+    pub intervention: Option<Intervention>,
+    /// The tracker's command.
+    pub command: EgoCommand,
+}
+
+/// Plans with `plan_fn` on `input`, filters the plan through the safety
+/// layer when given, and tracks it: the part of a tick that does not
+/// depend on who simulates the world (this loop's [`Simulation`], or an
+/// external simulator driven through `point_bench`'s driver).
+pub fn decide(
+    input: &PlanningInput<'_>,
+    plan_fn: &mut dyn FnMut(&PlanningInput<'_>) -> Plan,
+    safety: Option<&mut SafetyLayer>,
+    tracker: &LqrTracker,
+) -> Decision {
+    let plan = plan_fn(input);
+    let status = plan.status;
+    let info = plan.info.clone();
+    let (plan, intervention) = match safety {
+        Some(layer) => {
+            let out = layer.filter(plan, input);
+            (out.plan, out.intervention)
+        }
+        None => (plan, None),
+    };
+    let obs = input.observation;
+    let command = tracker.track(&obs.ego, obs.time, &plan.trajectory, input.vehicle);
+    Decision {
+        status,
+        info,
+        plan,
+        intervention,
+        command,
+    }
+}
+
+/// Builds the tick's input, decides ([`decide`]) and steps the simulator.
 fn tick_once(
     sim: &mut Simulation,
     plan_fn: &mut dyn FnMut(&PlanningInput<'_>) -> Plan,
@@ -99,28 +146,18 @@ fn tick_once(
         route: &scenario.route,
         expert: scenario.expert.as_deref(),
     };
-    let plan = plan_fn(&input);
-    let status = plan.status;
-    let info = plan.info.clone();
-    let (plan, intervention) = match safety {
-        Some(layer) => {
-            let out = layer.filter(plan, &input);
-            (out.plan, out.intervention)
-        }
-        None => (plan, None),
-    };
-    let command = tracker.track(&obs.ego, obs.time, &plan.trajectory, &vehicle);
-    sim.step(command);
+    let d = decide(&input, plan_fn, safety, tracker);
+    sim.step(d.command);
     Tick {
         record: TickRecord {
             step: obs.step,
             time: obs.time,
-            status,
-            info,
-            intervened: intervention.is_some(),
-            command,
+            status: d.status,
+            info: d.info,
+            intervened: d.intervention.is_some(),
+            command: d.command,
         },
-        intervention,
+        intervention: d.intervention,
     }
 }
 

@@ -39,6 +39,7 @@ pub mod aggression;
 pub mod generator;
 pub mod instructions;
 pub mod lane_traffic;
+pub mod location;
 pub mod neutral;
 pub mod pairs;
 pub mod real;
@@ -159,6 +160,14 @@ pub enum DatasetError {
     /// An unknown split name.
     #[error("unknown split `{0}` (expected test, tune, dev, smoke or real)")]
     UnknownSplit(String),
+    /// No dataset directory was found (see [`location`]).
+    #[error(
+        "no POINT dataset found: pass --data DIR (data= in Python) or set POINT_DATA; looked for instructions.jsonl in {tried}"
+    )]
+    NotFound {
+        /// The folders tried, in order.
+        tried: String,
+    },
     /// A committed file differs from what the generator produces.
     #[error("{path}: {message}; run `point-bench dataset regenerate`")]
     Mismatch {
@@ -177,10 +186,4 @@ pub fn scenario_path(data_dir: &Path, name: &str) -> PathBuf {
 /// Loads and validates scenario `name` from `data_dir`.
 pub fn load_scenario(data_dir: &Path, name: &str) -> Result<Scenario, DatasetError> {
     Ok(Scenario::load(scenario_path(data_dir, name))?)
-}
-
-/// The data directory of the repository, `data/point`, located from this
-/// crate's manifest directory at compile time.
-pub fn default_data_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/point")
 }

@@ -1298,8 +1298,9 @@ mod tests {
     #[test]
     #[ignore]
     fn neutral_real_pairs_timing() {
-        use crate::dataset::{default_data_dir, instantiate, load_pairs, load_scenario};
-        let dir = default_data_dir();
+        use crate::dataset::location::repository_data_dir;
+        use crate::dataset::{instantiate, load_pairs, load_scenario};
+        let dir = repository_data_dir();
         let pairs = load_pairs(&dir).unwrap();
         let mut times = Vec::new();
         let mut by_class: BTreeMap<String, usize> = BTreeMap::new();

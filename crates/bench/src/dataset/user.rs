@@ -55,12 +55,13 @@ fn bad(path: &Path, message: impl Into<String>) -> DatasetError {
     }
 }
 
-/// The pair and its prepared scenario.
-pub fn build(path: &Path, ask: &UserPair) -> Result<(Pair, Scenario), DatasetError> {
-    let format = Format::detect(path).map_err(|e| bad(path, e.to_string()))?;
-    let imported = format != Format::Native;
-    let opts = Options {
-        ego: ask.ego_agent.map_or(EgoChoice::Native, EgoChoice::Agent),
+/// How a user's file is imported: recorded traffic (anything but the
+/// native format) replays its log and hands over to IDM, runs for the
+/// real split's horizon, and gets stitched lanes; `ego_agent` takes a
+/// recorded vehicle as the ego.
+pub fn options(imported: bool, ego_agent: Option<u32>) -> Options {
+    Options {
+        ego: ego_agent.map_or(EgoChoice::Native, EgoChoice::Agent),
         agent_policy: if imported {
             AgentPolicy::LogThenIdm
         } else {
@@ -69,9 +70,32 @@ pub fn build(path: &Path, ask: &UserPair) -> Result<(Pair, Scenario), DatasetErr
         duration: imported.then_some(HORIZON_S),
         stitch: true,
         ..Options::default()
-    };
-    let mut s =
+    }
+}
+
+/// The pair and its prepared scenario.
+pub fn build(path: &Path, ask: &UserPair) -> Result<(Pair, Scenario), DatasetError> {
+    let format = Format::detect(path).map_err(|e| bad(path, e.to_string()))?;
+    let imported = format != Format::Native;
+    let opts = options(imported, ask.ego_agent);
+    let s =
         point_import::import(path, Some(format), &opts).map_err(|e| bad(path, e.to_string()))?;
+    prepare(s, imported, ask).map_err(|e| match e {
+        DatasetError::BadScenario { message, .. } => bad(path, message),
+        e => e,
+    })
+}
+
+/// The pair of `ask` on a scenario already loaded (the wheel's
+/// `run(scenario, ...)`): `imported` scenarios get the recorded-traffic
+/// treatment of [`build`] (a continued expert and the recorded window).
+pub fn prepare(
+    mut s: Scenario,
+    imported: bool,
+    ask: &UserPair,
+) -> Result<(Pair, Scenario), DatasetError> {
+    let name = s.name.clone();
+    let path = Path::new(&name);
     let map = s.build_map()?;
     let centre = s.ego.initial.center(&s.ego.vehicle);
     let hit = map
