@@ -129,8 +129,7 @@ pub(crate) fn drive(d: &mut Drive<'_>) -> Result<(), String> {
     let runner = match checked.as_ref() {
         Some(c) => ScheduleRunner::new(c, &ctx),
         None => ScheduleRunner::keep_lane(),
-    }
-    .map_err(|e| e.to_string())?;
+    };
     // The schedule arrives after the modelled delay: fixed, sampled or
     // measured (the recorded latency under replay).
     let latency = d.applied_latency(&interp.record.calls);

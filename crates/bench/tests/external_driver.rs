@@ -196,7 +196,7 @@ fn the_driver_issues_the_closed_loop_s_commands() {
         "ours",
     );
     let mut policy = ScheduledPolicy::new(
-        ScheduleRunner::new(&checked, &ctx).unwrap(),
+        ScheduleRunner::new(&checked, &ctx),
         PlannerStack::new(PlannerConfig::default()),
         0.0,
     );

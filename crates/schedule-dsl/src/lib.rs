@@ -10,7 +10,7 @@
 //! with stable codes, JSON pointers and spans ([`checker`],
 //! [`diagnostic`]), the compiler from behaviour sequences to default
 //! schedules ([`compiler`]), and the interpreter that runs a checked
-//! schedule as async tasks on tokio, stepped by the simulation clock, with
+//! schedule as async code (tokio's channels, no runtime), stepped by the simulation clock, with
 //! a full trace ([`interpreter`], [`trace`]).
 //!
 //! # The text syntax
@@ -95,7 +95,7 @@ pub use context::{Context, PoiInfo};
 pub use diagnostic::{Code, Diagnostic, Severity, Span};
 pub use document::{Document, Format, LoadError};
 pub use intent::{Intent, IntentSpec, Side};
-pub use interpreter::{RunnerError, ScheduleRunner};
+pub use interpreter::ScheduleRunner;
 pub use label::{LabelStep, RoadContext};
 pub use schema::json_schema;
 pub use trace::{Trace, TraceEvent};

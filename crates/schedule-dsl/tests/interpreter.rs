@@ -14,7 +14,7 @@ use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 fn runner(text: &str, ctx: &Context) -> ScheduleRunner {
     let s = syntax::parse(text).unwrap_or_else(|e| panic!("{e}")).0;
     let checked = CheckedSchedule::new(s, ctx).unwrap_or_else(|d| panic!("{d:?}"));
-    ScheduleRunner::new(&checked, ctx).unwrap()
+    ScheduleRunner::new(&checked, ctx)
 }
 
 fn ctx() -> Context {
@@ -484,7 +484,7 @@ fn interventions_are_traced() {
 
 #[test]
 fn lane_keeping_runner_emits_the_fallback() {
-    let mut r = ScheduleRunner::keep_lane().unwrap();
+    let mut r = ScheduleRunner::keep_lane();
     for k in 0..3 {
         assert_eq!(
             r.tick(&scene(k, 0, 1, 10.0), None, None),
@@ -564,7 +564,7 @@ fn run_overtake() -> (Trace, Road) {
     let doc = Document::load(&path).unwrap();
     let ctx = example_context("overtake");
     let checked = CheckedSchedule::new(doc.schedule, &ctx).unwrap();
-    let mut r = ScheduleRunner::new(&checked, &ctx).unwrap();
+    let mut r = ScheduleRunner::new(&checked, &ctx);
     let mut road = Road {
         step: 0,
         ego_s: 0.0,
@@ -648,7 +648,7 @@ fn compiled_consecutive_changes_each_start_a_fresh_episode() {
         &ctx,
     );
     let checked = CheckedSchedule::new(s, &ctx).unwrap();
-    let mut r = ScheduleRunner::new(&checked, &ctx).unwrap();
+    let mut r = ScheduleRunner::new(&checked, &ctx);
     let mut w = LaneWorld {
         lane: 2,
         lanes: 3,
@@ -674,7 +674,7 @@ fn stop_at_resolves_the_point_of_interest() {
     let doc = Document::load(&schedules_dir().join("pull_over.dsl")).unwrap();
     let ctx = example_context("pull_over");
     let checked = CheckedSchedule::new(doc.schedule, &ctx).unwrap();
-    let mut r = ScheduleRunner::new(&checked, &ctx).unwrap();
+    let mut r = ScheduleRunner::new(&checked, &ctx);
     // Already in the rightmost lane: the repeat ends before its first run
     // and the stop step starts on the same tick.
     let cmd = r.tick(&scene(0, 0, 3, 15.0), None, None);

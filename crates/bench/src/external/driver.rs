@@ -271,8 +271,7 @@ impl Driver {
                         }
                     }
                     (None, None) => ScheduleRunner::keep_lane(),
-                }
-                .map_err(|e| DriverError::Config(e.to_string()))?;
+                };
                 Policy::Scheduled(Box::new(ScheduledPolicy::new(
                     runner,
                     PlannerStack::new(PlannerConfig::default()),

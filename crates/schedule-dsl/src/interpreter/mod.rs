@@ -1,10 +1,12 @@
-//! The interpreter: runs a checked schedule as async tasks on a
-//! current-thread tokio runtime, stepped by the simulation clock.
+//! The interpreter: runs a checked schedule as async code (one future per
+//! step, awaited by a driver future), stepped by the simulation clock.
 //!
 //! Each [`ScheduleRunner::tick`] publishes the scene-graph snapshot and the
-//! previous tick's planner status on a watch channel, lets the tasks run
-//! until the active one has emitted its command for this tick, and returns
-//! that command. There is no wall clock anywhere: elapsed times come from
+//! previous tick's planner status on a watch channel, polls the driver
+//! future until the active step has emitted its command for this tick, and
+//! returns that command. No runtime is involved: the futures only wait on
+//! the tick channel, so polling them on the caller's thread is all the
+//! executor they need, and a run owns nothing but its own state. There is no wall clock anywhere: elapsed times come from
 //! the snapshots' simulation times, so a run is deterministic and takes as
 //! long as the computation, not as the scenario.
 //!
@@ -19,30 +21,28 @@ use crate::context::Context;
 use crate::trace::{Phase, TickRecord, Trace, TraceEvent};
 use point_sim::SceneGraph;
 use point_sim::behaviour::{PlannerCommand, PlannerStatus};
+use std::future::Future;
+use std::pin::Pin;
 use std::sync::Arc;
+use std::task::{Context as TaskContext, Waker};
 use tasks::{Msg, Shared, Tick};
 use tokio::sync::{mpsc, watch};
 
 pub use tasks::{MAX_TRANSITIONS_PER_TICK, command};
 
-/// How many times the runner yields to the tasks waiting for a command
-/// before it declares them stuck.
-const MAX_IDLE_POLLS: usize = 10_000;
+/// How many times the runner polls the driver without a command before it
+/// declares the interpreter stuck (one poll answers a tick unless a bug
+/// makes a step wait on something other than the next tick).
+const MAX_IDLE_POLLS: usize = 64;
 
-/// Why a runner could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum RunnerError {
-    /// The tokio runtime could not be created.
-    #[error("cannot create the interpreter's runtime: {0}")]
-    Runtime(#[from] std::io::Error),
-}
+/// The schedule's futures: the driver and, inside it, the active step.
+type Driver = Pin<Box<dyn Future<Output = ()> + Send>>;
 
-/// The synchronous facade for the simulation loop: owns a current-thread
-/// runtime with the schedule's tasks. It is `Send`, so a bench worker
+/// The synchronous facade for the simulation loop: owns the schedule's
+/// futures and polls them on each tick. It is `Send`, so a bench worker
 /// thread can own one per scenario.
-#[derive(Debug)]
 pub struct ScheduleRunner {
-    rt: tokio::runtime::Runtime,
+    driver: Option<Driver>,
     ticks: watch::Sender<Option<Arc<Tick>>>,
     msgs: mpsc::UnboundedReceiver<Msg>,
     trace: Trace,
@@ -52,16 +52,26 @@ pub struct ScheduleRunner {
     fresh: bool,
 }
 
+impl std::fmt::Debug for ScheduleRunner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ScheduleRunner")
+            .field("seq", &self.seq)
+            .field("finished", &self.finished)
+            .field("active", &self.active)
+            .finish_non_exhaustive()
+    }
+}
+
 impl ScheduleRunner {
     /// Starts the tasks for a checked schedule. `ctx` resolves
     /// `stop_at` points of interest to world points.
-    pub fn new(schedule: &CheckedSchedule, ctx: &Context) -> Result<ScheduleRunner, RunnerError> {
+    pub fn new(schedule: &CheckedSchedule, ctx: &Context) -> ScheduleRunner {
         Self::start(Shared::new(schedule.schedule().clone(), ctx.clone()))
     }
 
     /// A runner without steps: plain lane keeping, e.g. when a schedule
     /// was rejected.
-    pub fn keep_lane() -> Result<ScheduleRunner, RunnerError> {
+    pub fn keep_lane() -> ScheduleRunner {
         let empty = crate::ast::Schedule {
             version: crate::ast::VERSION,
             behaviours: Vec::new(),
@@ -73,14 +83,12 @@ impl ScheduleRunner {
         Self::start(Shared::new(empty, Context::unknown()))
     }
 
-    fn start(shared: Shared) -> Result<ScheduleRunner, RunnerError> {
-        let rt = tokio::runtime::Builder::new_current_thread().build()?;
+    fn start(shared: Shared) -> ScheduleRunner {
         let (tick_tx, tick_rx) = watch::channel(None);
         let (msg_tx, msg_rx) = mpsc::unbounded_channel();
         let rationale = shared.schedule.rationale.clone();
-        rt.spawn(tasks::drive(Arc::new(shared), tick_rx, msg_tx));
-        Ok(ScheduleRunner {
-            rt,
+        ScheduleRunner {
+            driver: Some(Box::pin(tasks::drive(Arc::new(shared), tick_rx, msg_tx))),
             ticks: tick_tx,
             msgs: msg_rx,
             trace: Trace {
@@ -91,7 +99,7 @@ impl ScheduleRunner {
             finished: false,
             active: None,
             fresh: false,
-        })
+        }
     }
 
     /// Feeds one tick: the snapshot, the planner status reported for the
@@ -120,34 +128,27 @@ impl ScheduleRunner {
         // A failed send means the driver task is gone: no command comes.
         let mut emitted = None;
         let sent = self.ticks.send(Some(tick)).is_ok();
-        while sent && emitted.is_none() {
-            let msgs = &mut self.msgs;
-            let msg = self.rt.block_on(async {
-                for _ in 0..MAX_IDLE_POLLS {
-                    match msgs.try_recv() {
-                        Ok(m) => return Some(m),
-                        Err(mpsc::error::TryRecvError::Empty) => tokio::task::yield_now().await,
-                        Err(mpsc::error::TryRecvError::Disconnected) => return None,
-                    }
-                }
-                None
-            });
+        let mut idle = 0;
+        while sent && emitted.is_none() && idle < MAX_IDLE_POLLS {
+            let Some(msg) = self.next_message() else {
+                idle += 1;
+                continue;
+            };
             match msg {
-                Some(Msg::Event(e)) => {
+                Msg::Event(e) => {
                     if matches!(e, TraceEvent::Finished { .. }) {
                         self.finished = true;
                     }
                     self.trace.events.push(e);
                 }
-                Some(Msg::Emit {
+                Msg::Emit {
                     seq: s,
                     command,
                     step,
                     phase,
                     fresh,
-                }) if s == seq => emitted = Some((command, step, phase, fresh)),
-                Some(Msg::Emit { .. }) => {}
-                None => break,
+                } if s == seq => emitted = Some((command, step, phase, fresh)),
+                Msg::Emit { .. } => {}
             }
         }
         let fallback_fresh = self
@@ -184,6 +185,21 @@ impl ScheduleRunner {
             command,
         });
         command
+    }
+
+    /// The next message of the futures: one already sent, or what one poll
+    /// of the driver sends. `None` when a poll sent nothing (or the driver
+    /// has ended and everything it sent was read).
+    fn next_message(&mut self) -> Option<Msg> {
+        if let Ok(m) = self.msgs.try_recv() {
+            return Some(m);
+        }
+        let driver = self.driver.as_mut()?;
+        let mut cx = TaskContext::from_waker(Waker::noop());
+        if driver.as_mut().poll(&mut cx).is_ready() {
+            self.driver = None;
+        }
+        self.msgs.try_recv().ok()
     }
 
     /// Whether the last tick's command starts a new planner episode: the

@@ -1,6 +1,7 @@
-//! The async side of the interpreter: a driver task that spawns one task
-//! per step; step tasks await ticks from a watch channel, observe their
-//! triggers on each tick and emit exactly one planner command per tick.
+//! The async side of the interpreter: a driver future that runs one step
+//! future at a time; step futures await ticks from a watch channel,
+//! observe their triggers on each tick and emit exactly one planner
+//! command per tick.
 //!
 //! A step that ends on a tick does not emit: whatever runs next handles the
 //! same tick, so transitions take no simulated time.
@@ -13,7 +14,11 @@ use crate::trigger::{Trigger, timed_out};
 use point_sim::SceneGraph;
 use point_sim::behaviour::{PlannerCommand, PlannerStatus};
 use std::collections::HashMap;
+use std::future::Future;
+use std::panic::AssertUnwindSafe;
+use std::pin::Pin;
 use std::sync::Arc;
+use std::task::{Context as TaskContext, Poll};
 use tokio::sync::{mpsc, watch};
 
 /// More step entries than this within one tick abort the run (checked
@@ -541,6 +546,27 @@ fn timed_out_event(io: &Io, st: &Step) -> TraceEvent {
     }
 }
 
+/// A future whose panic becomes an error: a step's task that panics ends
+/// the schedule with a fault instead of taking the run down.
+struct CatchUnwind<F>(Pin<Box<F>>);
+
+impl<F: Future> Future for CatchUnwind<F> {
+    type Output = Result<F::Output, String>;
+
+    fn poll(mut self: Pin<&mut Self>, cx: &mut TaskContext<'_>) -> Poll<Self::Output> {
+        let inner = self.0.as_mut();
+        match std::panic::catch_unwind(AssertUnwindSafe(|| inner.poll(cx))) {
+            Ok(Poll::Ready(v)) => Poll::Ready(Ok(v)),
+            Ok(Poll::Pending) => Poll::Pending,
+            Err(payload) => Poll::Ready(Err(payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "panic".into()))),
+        }
+    }
+}
+
 /// The driver: runs the steps one task at a time, then a guard's switched
 /// behaviour if any, then lane keeping until the runner goes away.
 pub(crate) async fn drive(shared: Arc<Shared>, ticks: TickRx, out: MsgTx) {
@@ -555,14 +581,14 @@ pub(crate) async fn drive(shared: Arc<Shared>, ticks: TickRx, out: MsgTx) {
             break Outcome::Completed;
         };
         let last = io.current.clone();
-        let task = tokio::spawn(run_step(shared.clone(), idx, reason, io, guards));
+        let task = CatchUnwind(Box::pin(run_step(shared.clone(), idx, reason, io, guards)));
         let (io2, guards2, exit) = match task.await {
             Ok(v) => v,
-            Err(e) => {
+            Err(panic) => {
                 io = Io::recover(ticks.clone(), out.clone(), last);
                 io.event(TraceEvent::Fault {
                     time: io.time(),
-                    what: format!("step task failed: {e}"),
+                    what: format!("step task failed: {panic}"),
                 });
                 break Outcome::Aborted {
                     reason: "interpreter fault".into(),
@@ -605,5 +631,43 @@ pub(crate) async fn drive(shared: Arc<Shared>, ticks: TickRx, out: MsgTx) {
         if !io.advance().await {
             return;
         }
+    }
+}
+
+#[cfg(test)]
+mod catch_unwind_tests {
+    use super::*;
+    use std::task::Waker;
+
+    fn poll_once<F: Future>(f: F) -> Poll<F::Output> {
+        let mut f = Box::pin(f);
+        f.as_mut().poll(&mut TaskContext::from_waker(Waker::noop()))
+    }
+
+    #[test]
+    fn a_panicking_step_becomes_an_error_with_its_message() {
+        let ok = poll_once(CatchUnwind(Box::pin(async { 7 })));
+        assert_eq!(ok, Poll::Ready(Ok(7)));
+        let hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(|_| {}));
+        let str_panic = poll_once(CatchUnwind(Box::pin(async { panic!("boom") })));
+        let n = 3;
+        let string_panic = poll_once(CatchUnwind(Box::pin(async move {
+            if n > 2 {
+                panic!("step {n} broke");
+            }
+        })));
+        std::panic::set_hook(hook);
+        assert_eq!(str_panic, Poll::Ready(Err::<(), _>("boom".to_string())));
+        assert_eq!(string_panic, Poll::Ready(Err("step 3 broke".to_string())));
+    }
+
+    #[test]
+    fn a_pending_step_stays_pending() {
+        let (_tx, mut rx) = watch::channel(0u8);
+        let waiting = poll_once(CatchUnwind(Box::pin(async move {
+            rx.changed().await.ok();
+        })));
+        assert!(waiting.is_pending());
     }
 }
