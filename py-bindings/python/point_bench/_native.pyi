@@ -2,6 +2,7 @@
 package docstring; everything here is re-exported by ``point_bench``)."""
 
 import os
+import pathlib
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -119,7 +120,7 @@ def interpret(
     data: Optional[PathLike] = None,
     with_context: bool = True,
 ) -> Interpretation: ...
-def data_dir(data: Optional[PathLike] = None) -> str: ...
+def data_dir(data: Optional[PathLike] = None) -> pathlib.Path: ...
 def load_scenario(
     path: PathLike, format: Optional[str] = None, ego_agent: Optional[int] = None
 ) -> Scenario: ...
