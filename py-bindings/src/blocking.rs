@@ -23,15 +23,17 @@ pub fn run<T: Send>(
         let (tx, rx) = mpsc::channel();
         // `detach` wants what it borrows to be shareable.
         let rx = std::sync::Mutex::new(rx);
+        // A panic of the work is caught here, so that it becomes a Python
+        // exception rather than a panic of the scope.
         scope.spawn(move || {
-            let _ = tx.send(work());
+            let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
         });
         loop {
             match py.detach(|| rx.lock().expect("receiver lock").recv_timeout(POLL)) {
-                Ok(v) => return Ok(v),
-                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                Ok(Ok(v)) => return Ok(v),
+                Ok(Err(_)) | Err(mpsc::RecvTimeoutError::Disconnected) => {
                     return Err(pyo3::exceptions::PyRuntimeError::new_err(
-                        "point_bench: the worker thread panicked",
+                        "point_bench: internal error (a panic; its message is on stderr)",
                     ));
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {

@@ -12,7 +12,7 @@ use serde::de::DeserializeOwned;
 pub fn to_py<T: Serialize>(py: Python<'_>, value: &T) -> PyResult<Py<PyAny>> {
     let text = serde_json::to_string(value)
         .map_err(|e| PyValueError::new_err(format!("cannot convert to Python: {e}")))?;
-    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+    json_to_py(py, &text)
 }
 
 /// A JSON text as plain Python objects.

@@ -155,16 +155,16 @@ fn load(
     format: Option<&str>,
     ego_agent: Option<u32>,
 ) -> PyResult<Scenario> {
-    let format = match format {
-        Some(f) => Format::parse(f).map_err(|e| invalid(py, format!("format: {e}")))?,
-        None => Format::detect(path).map_err(|e| error(py, "ScenarioError", e.to_string()))?,
-    };
     if !path.exists() {
         return Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!(
             "{}: no such file",
             path.display()
         )));
     }
+    let format = match format {
+        Some(f) => Format::parse(f).map_err(|e| invalid(py, format!("format: {e}")))?,
+        None => Format::detect(path).map_err(|e| error(py, "ScenarioError", e.to_string()))?,
+    };
     let imported = format != Format::Native;
     let opts = user::options(imported, ego_agent);
     let cancel = Cancel::new();

@@ -5,7 +5,6 @@
 use crate::convert::{error, from_py, invalid, json_to_py, py_to_json, to_py};
 use crate::llm::backends;
 use point_bench::backends::SealedLabel;
-use point_bench::dataset::location;
 use point_bench::interpretation;
 use point_bench::method::LlmSpec;
 use point_llm_client::interpreter::{Interpreter, OracleInterpreter};
@@ -419,6 +418,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(schema, m)?)?;
     m.add_function(wrap_pyfunction!(interpret, m)?)?;
     m.add_function(wrap_pyfunction!(data_dir, m)?)?;
-    let _ = location::DATA_ENV;
     Ok(())
 }

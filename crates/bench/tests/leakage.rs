@@ -6,7 +6,10 @@
 //! - every file under `crates/llm-client/prompts/`,
 //! - the sources of `crates/llm-client/src/` (the rules baseline and the prompts live there),
 //! - `README.md`, `ARCHITECTURE.md` and `data/point/README.md`,
-//! - the doc comments (`//!` and `///` lines) of every `crates/*/src/**/*.rs`.
+//! - the doc comments (`//!` and `///` lines) of every `crates/*/src/**/*.rs` and
+//!   `py-bindings/src/**/*.rs`,
+//! - the Python package `py-bindings/python/` (the wheel's docstrings, the
+//!   highway-env adapter) and the highway-env command set `data/highway_env/`.
 //!
 //! The data files themselves (`data/point/*.jsonl`, scenarios) are exempt.
 //!
@@ -182,11 +185,22 @@ fn targets() -> Vec<Target> {
         let path = root.join(doc);
         out.push(Target::new(doc.to_string(), &read(&path)));
     }
+    for dir in ["py-bindings/python", "data/highway_env"] {
+        for path in files_under(&root.join(dir)) {
+            let text = path
+                .extension()
+                .is_some_and(|e| ["py", "pyi", "md", "json"].iter().any(|x| e == *x));
+            if text {
+                out.push(Target::new(relative(&path), &read(&path)));
+            }
+        }
+    }
     let crates = std::fs::read_dir(root.join("crates")).expect("crates/ exists");
     let mut crate_dirs: Vec<PathBuf> = crates
         .map(|e| e.expect("directory entry").path())
         .filter(|p| p.join("src").is_dir())
         .collect();
+    crate_dirs.push(root.join("py-bindings"));
     crate_dirs.sort();
     for dir in crate_dirs {
         for path in files_under(&dir.join("src")) {
