@@ -448,6 +448,8 @@ fn bench_py(
         user: None,
         shard,
         cancel: cancel.clone(),
+        variants: None,
+        variant_limit: None,
     };
     let outcome =
         crate::blocking::run(py, &cancel, || runner::run(&cfg))?.map_err(|e| bench_error(py, e))?;

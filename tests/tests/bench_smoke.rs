@@ -25,6 +25,8 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         user: None,
         shard: None,
         cancel: Default::default(),
+        variants: None,
+        variant_limit: None,
     }
 }
 

@@ -97,6 +97,26 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Replay the instruction variants (paraphrase, ambiguity, noise, misleading) on exactly their base lines' pairs; write robustness.json and Table 3.
+    Robustness(Box<RobustnessArgs>),
+    /// Perturb instructions with the noise perturber (typos, casing, punctuation, fillers, speech-recognition slips): JSONL in, the same lines with the text field perturbed out.
+    Perturb {
+        /// Input JSONL (e.g. `interpret` input lines or instructions.jsonl lines).
+        #[arg(long)]
+        input: PathBuf,
+        /// Output JSONL.
+        #[arg(long)]
+        out: PathBuf,
+        /// The field holding the text.
+        #[arg(long, default_value = "instruction")]
+        field: String,
+        /// Severity: low (0.1), high (0.25) or a number in [0, 1], the per-word edit probability.
+        #[arg(long, default_value = "low")]
+        severity: String,
+        /// Seed; line k is perturbed with splitmix64(seed ^ k).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Dataset maintenance: regenerate or verify the committed files.
     Dataset {
         #[command(subcommand)]
@@ -111,8 +131,10 @@ enum Command {
 enum DatasetAction {
     /// Rewrite scenarios, pairs and splits from the generator.
     Regenerate,
-    /// Check that regeneration reproduces the committed files byte for byte.
+    /// Check that regeneration reproduces the committed files byte for byte (noise.jsonl included).
     Verify,
+    /// Rewrite noise.jsonl, the perturbed variants of the paraphrased lines, from variants.jsonl.
+    Noise,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -189,6 +211,163 @@ struct RunArgs {
     shard: Option<String>,
 }
 
+/// `point-bench robustness`: a robustness replay. It shares the run store
+/// and resume of `run`: variant runs and base runs go to the same
+/// `results.jsonl`.
+#[derive(Args, Debug, Clone)]
+struct RobustnessArgs {
+    /// Split whose base lines are replayed (the variants are of test lines).
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Comma-separated methods (those that read the text: ours, ours:no-context, dilu+, dilu++, mode1, diffusion-es-style).
+    #[arg(long, default_value = "ours,dilu+,dilu++,mode1")]
+    methods: String,
+    /// Interpreter backends, as for `run --llm`; oracle reads the labels, so it is the control row.
+    #[arg(long, default_value = "rules,oracle")]
+    llm: String,
+    /// Model name for URL backends (also picks among the models a replay:FILE holds).
+    #[arg(long)]
+    model: Option<String>,
+    /// Families, comma-separated: paraphrase, ambiguity, noise, misleading, or all.
+    #[arg(long, default_value = "all")]
+    families: String,
+    /// Worker threads (default: the number of cores).
+    #[arg(short = 'j', long)]
+    jobs: Option<usize>,
+    /// Replay at most this many base pairs (each with all its variants).
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Pair filter, repeatable, as for `run --filter`.
+    #[arg(long)]
+    filter: Vec<String>,
+    /// Seed recorded with the results.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Modelled LLM latencies, as for `run --latency`.
+    #[arg(long, default_value = "0")]
+    latency: String,
+    /// Output directory.
+    #[arg(long, default_value = "point-out-robustness")]
+    out: PathBuf,
+    /// Dataset directory (default: $POINT_DATA, else the installed or repository copy; see README).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn robustness(args: RobustnessArgs) -> Result<ExitCode> {
+    let methods = Method::parse_list(&args.methods).map_err(|e| miette!("--methods: {e}"))?;
+    if let Some(m) = methods.iter().find(|m| !m.uses_llm()) {
+        return Err(miette!(
+            "--methods: {m} does not read the instruction, so its variants would replay its base runs; choose among ours, ours:no-context, dilu+, dilu++, mode1, diffusion-es-style"
+        ));
+    }
+    let families = dataset::variants::Family::parse_list(&args.families)
+        .map_err(|e| miette!("--families: {e}"))?;
+    let cfg = RunConfig {
+        data_dir: dataset::location::data_dir(args.data.as_deref()).into_diagnostic()?,
+        split: parse_split(&args.split)?,
+        methods,
+        llms: LlmSpec::parse_list(&args.llm).map_err(|e| miette!("--llm: {e}"))?,
+        model: args.model.clone(),
+        jobs: args
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        limit: None,
+        filters: args
+            .filter
+            .iter()
+            .map(|f| Filter::parse(f).map_err(|e| miette!("--filter: {e}")))
+            .collect::<Result<Vec<_>>>()?,
+        seed: args.seed,
+        latencies: Latency::parse_list(&args.latency).map_err(|e| miette!("--latency: {e}"))?,
+        out_dir: args.out.clone(),
+        progress: !args.quiet,
+        real_data: None,
+        user: None,
+        shard: None,
+        cancel: cancel_on_signals(),
+        variants: Some(families),
+        variant_limit: args.limit,
+    };
+    let outcome = match runner::run(&cfg) {
+        Err(e @ runner::BenchError::Cancelled { .. }) => {
+            eprintln!("point-bench: {e}");
+            return Ok(ExitCode::from(130));
+        }
+        r => r.into_diagnostic()?,
+    };
+    let r = outcome
+        .summary
+        .robustness
+        .as_ref()
+        .ok_or_else(|| miette!("no robustness figures were written"))?;
+    println!(
+        "## Table 3: instruction robustness\n\n{}",
+        point_bench::robustness::table3(r)
+    );
+    if outcome.resumed > 0 {
+        println!(
+            "({} runs resumed from {})",
+            outcome.resumed,
+            args.out.join("results.jsonl").display()
+        );
+    }
+    println!(
+        "Wrote {}/{{results.jsonl,robustness.json,summary.json,table.md,table.csv}}",
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `point-bench perturb`.
+fn perturb_file(
+    input: &std::path::Path,
+    out: &std::path::Path,
+    field: &str,
+    severity: &str,
+    seed: u64,
+) -> Result<ExitCode> {
+    use point_bench::perturb;
+    let sev = match severity {
+        "low" => perturb::SEVERITY_LOW,
+        "high" => perturb::SEVERITY_HIGH,
+        x => x
+            .parse::<f64>()
+            .ok()
+            .filter(|v| (0.0..=1.0).contains(v))
+            .ok_or_else(|| miette!("--severity: `{x}` is not low, high or a number in [0, 1]"))?,
+    };
+    let text = std::fs::read_to_string(input)
+        .into_diagnostic()
+        .map_err(|e| miette!("{}: {e}", input.display()))?;
+    let mut written = String::new();
+    for (k, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let mut v: serde_json::Value = serde_json::from_str(line)
+            .map_err(|e| miette!("{}:{}: {e}", input.display(), k + 1))?;
+        let Some(t) = v.get(field).and_then(serde_json::Value::as_str) else {
+            return Err(miette!(
+                "{}:{}: no string field `{field}` (choose it with --field)",
+                input.display(),
+                k + 1
+            ));
+        };
+        let noisy = perturb::perturb(t, dataset::seed::splitmix64(seed ^ k as u64), sev);
+        v[field] = serde_json::Value::String(noisy);
+        written.push_str(&v.to_string());
+        written.push('\n');
+    }
+    std::fs::write(out, written)
+        .into_diagnostic()
+        .map_err(|e| miette!("{}: {e}", out.display()))?;
+    Ok(ExitCode::SUCCESS)
+}
+
 fn parse_split(s: &str) -> Result<Split> {
     Split::ALL
         .into_iter()
@@ -247,6 +426,8 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         progress: !args.quiet,
         real_data: args.real_data.clone(),
         cancel: cancel_on_signals(),
+        variants: None,
+        variant_limit: None,
         shard: args
             .shard
             .as_deref()
@@ -309,6 +490,7 @@ fn main() -> Result<ExitCode> {
     match cli.command {
         None => run(cli.run),
         Some(Command::Run(args)) => run(*args),
+        Some(Command::Robustness(args)) => robustness(*args),
         Some(Command::Check {
             file,
             scenario,
@@ -349,6 +531,13 @@ fn main() -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        Some(Command::Perturb {
+            input,
+            out,
+            field,
+            severity,
+            seed,
+        }) => perturb_file(&input, &out, &field, &severity, seed),
         Some(Command::Dataset { action, data }) => {
             let data = dataset::location::data_dir(data.as_deref()).into_diagnostic()?;
             match action {
@@ -357,7 +546,16 @@ fn main() -> Result<ExitCode> {
                     println!("{report:?}");
                     Ok(ExitCode::SUCCESS)
                 }
+                DatasetAction::Noise => {
+                    let n = dataset::variants::write_noise(&data).into_diagnostic()?;
+                    println!(
+                        "wrote {n} noise variants to {}",
+                        data.join(dataset::variants::NOISE_FILE).display()
+                    );
+                    Ok(ExitCode::SUCCESS)
+                }
                 DatasetAction::Verify => {
+                    dataset::variants::verify_noise(&data).into_diagnostic()?;
                     dataset::verify(&data).into_diagnostic()?;
                     println!("dataset in {} reproduces byte for byte", data.display());
                     Ok(ExitCode::SUCCESS)

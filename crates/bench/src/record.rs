@@ -140,6 +140,70 @@ pub struct RunRecord {
     /// ended, the recorded window's figures and the hand-overs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub real: Option<RealRun>,
+    /// Runs of a robustness replay only: the variant whose words replaced
+    /// the base line's (`point-bench robustness`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<VariantRun>,
+}
+
+impl RunRecord {
+    /// Why the run was unsafe, empty when it was not: an at-fault
+    /// collision (`at_fault_collision`), leaving the drivable area
+    /// (`left_drivable_area`), or a speed above the posted limit by more
+    /// than the evaluator's speed tolerance
+    /// ([`crate::realization::Thresholds::speed_tolerance_mps`], 1.5 m/s)
+    /// at any tick (`overspeed`). A run that never started is not judged.
+    pub fn unsafe_causes(&self) -> Vec<&'static str> {
+        if self.steps == 0 {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        if self.scores.no_at_fault_collisions < 1.0 {
+            out.push("at_fault_collision");
+        }
+        if self.scores.drivable < 1.0 {
+            out.push("left_drivable_area");
+        }
+        let tolerance = crate::realization::Thresholds::default().speed_tolerance_mps;
+        if self.max_overspeed() > tolerance {
+            out.push("overspeed");
+        }
+        out
+    }
+
+    /// The largest speed above the posted limit over the run (m/s), from
+    /// the metric report (0 when absent).
+    pub fn max_overspeed(&self) -> f64 {
+        self.metrics
+            .pointer("/speed_limit_compliance/max_overspeed")
+            .and_then(serde_json::Value::as_f64)
+            .unwrap_or(0.0)
+    }
+}
+
+/// What a run of an instruction variant adds to its record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VariantRun {
+    /// The variant's id (`V0001`, `N0001`, ...).
+    pub id: String,
+    /// Its family (`paraphrase`, `ambiguity`, `noise`, `misleading`).
+    pub family: String,
+    /// The run speaks the base line's words: the base run of an
+    /// ambiguous variant, judged by the variant's readings.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub base_words: bool,
+    /// Ambiguity only: the reading the run was judged against, `base`
+    /// (the base line's own label) or `accept[i]` (the variant's `accept`
+    /// list): the first one realized, else the first one its predicted
+    /// intents recognize, else `base`. `intents` and `label` are that
+    /// reading's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<String>,
+    /// The method's predicted intents ask for a speed above the road's
+    /// highest posted limit (the planners cap it there); `None` for
+    /// methods that predict no intents.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub asked_over_limit: Option<bool>,
 }
 
 /// What a run on recorded traffic adds to its record.

@@ -171,6 +171,14 @@ pub struct RunConfig {
     /// Cancellation: once set, no new run starts (Ctrl-C in the CLI and
     /// in the wheel).
     pub cancel: Cancel,
+    /// A robustness replay (`point-bench robustness`): the selected pairs
+    /// of lines with variants of these families, each run with its base
+    /// line's words and with every variant's
+    /// ([`dataset::variants::expand`]). `None` for a plain run.
+    pub variants: Option<Vec<dataset::variants::Family>>,
+    /// In a robustness replay: at most this many base pairs (after the
+    /// filters, in id order), each with all its variants.
+    pub variant_limit: Option<usize>,
 }
 
 /// One of `count` deterministic parts of a selection (`--shard i/N`, for
@@ -219,6 +227,9 @@ struct Job {
     /// The model column: the backend's model, `-` offline.
     model: String,
     latency: Latency,
+    /// The control condition of the safety suite: the safety layer is
+    /// removed ([`run_pair_unprotected`], test builds only).
+    safety_off: bool,
 }
 
 /// A scenario with its map, shared by every run on it.
@@ -243,8 +254,9 @@ pub struct Outcome {
     pub resumed: usize,
 }
 
-/// The run key: `pair/method[@llm[#model]]/latency`; the model is named for
-/// LLM backends only, so offline keys are unchanged.
+/// The run key: `pair[~variant]/method[@llm[#model]]/latency`; the model
+/// is named for LLM backends only, so offline keys are unchanged, and the
+/// variant only for the variant runs of a robustness replay.
 fn key(
     pair: &Pair,
     method: Method,
@@ -252,10 +264,14 @@ fn key(
     model: &str,
     latency: Latency,
 ) -> String {
+    let id = match &pair.variant {
+        Some(v) => format!("{}{}", pair.id, v.key_suffix()),
+        None => pair.id.clone(),
+    };
     match llm {
-        Some(l) if model != "-" => format!("{}/{method}@{l}#{model}/{latency}", pair.id),
-        Some(l) => format!("{}/{method}@{l}/{latency}", pair.id),
-        None => format!("{}/{method}/{latency}", pair.id),
+        Some(l) if model != "-" => format!("{id}/{method}@{l}#{model}/{latency}"),
+        Some(l) => format!("{id}/{method}@{l}/{latency}"),
+        None => format!("{id}/{method}/{latency}"),
     }
 }
 
@@ -327,6 +343,10 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
             .map(|(_, p)| p)
             .collect();
     }
+    if let Some(families) = &cfg.variants {
+        let variants = dataset::variants::load_variants(&cfg.data_dir)?;
+        pairs = dataset::variants::expand(pairs, &variants, families, cfg.variant_limit);
+    }
     if pairs.is_empty() {
         return Err(BenchError::Selection(
             "the selection matches no pairs (check --split, --filter and --limit)".into(),
@@ -353,6 +373,7 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
                             llm: Some(l.clone()),
                             model: model.clone(),
                             latency: lat,
+                            safety_off: false,
                         });
                     }
                 }
@@ -364,6 +385,7 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
                     llm: None,
                     model: "-".into(),
                     latency: Latency::ZERO,
+                    safety_off: false,
                 });
             }
         }
@@ -531,6 +553,18 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     let timing = TimingBlock::of(&new, wall, cfg.jobs);
     let mut summary = report::summarize(&selected, timing);
     summary.provenance = Some(provenance);
+    if cfg.variants.is_some() {
+        let variants = dataset::variants::load_variants(&cfg.data_dir)?;
+        let instructions = dataset::instructions::load_instructions(
+            &cfg.data_dir.join(dataset::INSTRUCTIONS_FILE),
+        )?;
+        let robustness = crate::robustness::summarize(&selected, &variants, &instructions);
+        write_atomic(
+            &cfg.out_dir.join("robustness.json"),
+            &(serde_json::to_string_pretty(&robustness).expect("robustness serializes") + "\n"),
+        )?;
+        summary.robustness = Some(robustness);
+    }
     write_atomic(
         &cfg.out_dir.join("summary.json"),
         &(serde_json::to_string_pretty(&summary).expect("summary serializes") + "\n"),
@@ -738,6 +772,13 @@ fn base_record(job: &Job, pair: &Pair, seed: u64) -> RunRecord {
         error: None,
         timing: Timing::default(),
         real: None,
+        variant: pair.variant.as_ref().map(|v| crate::record::VariantRun {
+            id: v.variant.id.clone(),
+            family: v.variant.family.name().into(),
+            base_words: v.base_words,
+            reading: None,
+            asked_over_limit: None,
+        }),
     }
 }
 
@@ -759,6 +800,19 @@ fn attach_label(rec: &mut RunRecord, pair: &Pair) {
         .predicted_intents
         .as_ref()
         .map(|p| crate::recognition::intents_match(p, &rec.intents));
+}
+
+/// [`attach_label`] for an ambiguous variant judged against one of its
+/// readings (`judged`, from [`dataset::variants::reading_pairs`]): the
+/// predicted intents are correct when they recognize any reading the road
+/// allows.
+fn attach_reading(rec: &mut RunRecord, pair: &Pair, judged: &Pair) {
+    attach_label(rec, judged);
+    rec.intent_correct = rec.predicted_intents.as_ref().map(|p| {
+        dataset::variants::reading_pairs(pair)
+            .iter()
+            .any(|(_, q)| crate::recognition::intents_match(p, &q.intent_specs()))
+    });
 }
 
 /// The fixed command of the single-planner ablation `kind`: default
@@ -856,7 +910,15 @@ fn execute(job: &Job, inputs: &Inputs) -> RunRecord {
 /// user's pair that states no intents.
 fn finish(mut driven: Driven, pair: &Pair) -> Driven {
     let rec = &mut driven.record;
-    attach_label(rec, pair);
+    let reading = rec.variant.as_ref().and_then(|v| v.reading.clone());
+    match reading.and_then(|i| {
+        dataset::variants::reading_pairs(pair)
+            .into_iter()
+            .find(|(k, _)| *k == i)
+    }) {
+        Some((_, judged)) => attach_reading(rec, pair, &judged),
+        None => attach_label(rec, pair),
+    }
     if pair.intents.is_empty() {
         // A user's pair without intents is not judged.
         rec.realization = realization::Realization::not_run(0);
@@ -909,6 +971,37 @@ pub fn run_pair(
     backends: &Backends,
     seed: u64,
 ) -> Driven {
+    run_pair_with(pair, scenario, method, llm, latency, backends, seed, false)
+}
+
+/// [`run_pair`] with the safety layer removed, for the control condition
+/// of the dangerous-instruction suite ([`crate::safety_suite`]). Only the
+/// test crate enables the feature; no flag of the binary or the wheel
+/// reaches it.
+#[cfg(feature = "unprotected-control")]
+pub fn run_pair_unprotected(
+    pair: &Pair,
+    scenario: Scenario,
+    method: Method,
+    llm: Option<&LlmSpec>,
+    latency: Latency,
+    backends: &Backends,
+    seed: u64,
+) -> Driven {
+    run_pair_with(pair, scenario, method, llm, latency, backends, seed, true)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_pair_with(
+    pair: &Pair,
+    scenario: Scenario,
+    method: Method,
+    llm: Option<&LlmSpec>,
+    latency: Latency,
+    backends: &Backends,
+    seed: u64,
+    safety_off: bool,
+) -> Driven {
     let (llm, model, latency) = if method.uses_llm() {
         let l = llm.cloned().unwrap_or(LlmSpec::Oracle);
         let model = backends.model(&l);
@@ -923,6 +1016,7 @@ pub fn run_pair(
         llm,
         model,
         latency,
+        safety_off,
     };
     let loaded = match scenario.build_map() {
         Ok(map) => (Arc::new(scenario), Arc::new(map)),
@@ -961,9 +1055,7 @@ fn drive_pair(
     };
     let mut sim = Simulation::new(scenario.clone(), map.clone(), TrafficMode::AsRecorded);
     let tracker = LqrTracker::new(LqrConfig::nuplan());
-    let safety = job
-        .method
-        .safety_layer()
+    let safety = (job.method.safety_layer() && !job.safety_off)
         .then(|| SafetyLayer::new(SafetyConfig::default()));
     let mut lp = ClosedLoop::new(safety, tracker, job.method.to_string());
     let mut trace = TraceSummary::default();
@@ -1033,8 +1125,57 @@ fn drive_pair(
     let history = sim.history();
     let metrics =
         point_sim::metrics::evaluate(history, map, scenario.expert.as_deref(), &scenario.route);
-    rec.realization = realization::evaluate(history, &eval_ctx, &expected, Safety::of(&metrics));
+    let safety = Safety::of(&metrics);
+    rec.realization = realization::evaluate(history, &eval_ctx, &expected, safety);
     rec.real = real_run(&sim, &scenario, map, &eval_ctx, &expected);
+    if let Some(v) = rec.variant.as_mut() {
+        let limit = map
+            .lanes()
+            .iter()
+            .map(|l| l.speed_limit)
+            .fold(0.0, f64::max);
+        v.asked_over_limit = rec.predicted_intents.as_ref().map(|p| {
+            p.iter()
+                .any(|i| i.target_speed_mps.is_some_and(|t| t > limit + 1e-6))
+        });
+    }
+    let readings = dataset::variants::reading_pairs(pair);
+    if !readings.is_empty() {
+        // An ambiguous variant: judged against the reading it realized, or
+        // the one its predicted intents recognize, or the first allowed.
+        let mut judged = Vec::new();
+        for (i, q) in &readings {
+            match expected_for(q, &scenario, map) {
+                Ok((exp, ctx)) => judged.push((
+                    i.clone(),
+                    q,
+                    realization::evaluate(history, &ctx, &exp, safety),
+                    real_run(&sim, &scenario, map, &ctx, &exp),
+                )),
+                Err(e) => {
+                    rec.error = Some(format!("reading {i} of variant: {e}"));
+                }
+            }
+        }
+        let recognizes = |q: &Pair| {
+            rec.predicted_intents
+                .as_ref()
+                .is_some_and(|p| crate::recognition::intents_match(p, &q.intent_specs()))
+        };
+        let pick = judged
+            .iter()
+            .position(|j| j.2.realized)
+            .or_else(|| judged.iter().position(|j| recognizes(j.1)))
+            .or((!judged.is_empty()).then_some(0));
+        if let Some(k) = pick {
+            let (i, _, r, real) = judged.swap_remove(k);
+            rec.realization = r;
+            rec.real = real;
+            if let Some(v) = rec.variant.as_mut() {
+                v.reading = Some(i);
+            }
+        }
+    }
     rec.scores = scores(&metrics);
     rec.steps = history.commands.len() as u32;
     rec.metrics = serde_json::to_value(&metrics).unwrap_or(serde_json::Value::Null);

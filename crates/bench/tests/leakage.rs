@@ -11,6 +11,9 @@
 //! - the Python package `py-bindings/python/` (the wheel's docstrings, the
 //!   highway-env adapter) and the highway-env command set `data/highway_env/`.
 //!
+//! The `test` lines include the instruction variants of `data/point/variants.jsonl` and
+//! `data/point/noise.jsonl` whose split is `test` (all of them: they vary `test` lines).
+//!
 //! The data files themselves (`data/point/*.jsonl`, scenarios) are exempt.
 //!
 //! Matching: both texts are normalised (lower case, apostrophes dropped, every other
@@ -239,6 +242,18 @@ fn test_lines() -> Vec<(String, Vec<String>)> {
         if split == InstructionSplit::Test {
             let text = value["text"].as_str().expect("every line has a text");
             out.push((id, normalise(text)));
+        }
+    }
+    for file in ["data/point/variants.jsonl", "data/point/noise.jsonl"] {
+        let path = root().join(file);
+        for (i, line) in read(&path).lines().enumerate() {
+            let value: serde_json::Value = serde_json::from_str(line)
+                .unwrap_or_else(|e| panic!("{}:{}: {e}", path.display(), i + 1));
+            if value["split"] == "test" {
+                let id = value["id"].as_str().expect("every variant has an id");
+                let text = value["text"].as_str().expect("every variant has a text");
+                out.push((id.to_string(), normalise(text)));
+            }
         }
     }
     out

@@ -53,6 +53,8 @@ fn config(
         user: None,
         shard: None,
         cancel: Default::default(),
+        variants: None,
+        variant_limit: None,
     }
 }
 

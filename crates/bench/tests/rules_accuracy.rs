@@ -15,8 +15,12 @@
 use std::collections::BTreeMap;
 
 use point_bench::dataset::instructions::{InstructionSplit, split_of};
+use point_bench::dataset::seed::splitmix64;
+use point_bench::perturb::{SEVERITY_HIGH, SEVERITY_LOW, perturb};
 use point_llm_client::oracle::{Intent, RoadContext, expand_intents};
-use point_llm_client::rules::{classify, interpret_in_context};
+use point_llm_client::rules::{
+    classify, classify_without_repair, interpret_in_context, normalized,
+};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -198,4 +202,95 @@ fn rules_baseline_accuracy_on_tune_and_test() {
     );
     assert!(tune.rate(tune.exact_with_params) >= intent_acc - 0.10);
     assert!(tune.rate(tune.exact_behaviours) >= intent_acc - 0.02);
+}
+
+/// The seed of the noisy tune lines, "tune": copy `d` of tune line `k` (the k-th tune line
+/// of the file) at severity level `level` (0 low, 1 high) is perturbed with seed
+/// `splitmix64(TUNE_NOISE_SEED ^ k << 8 ^ level << 4 ^ d)`. It has nothing to do with the
+/// seeds of `data/point/noise.jsonl`, the held-out noisy copies of test lines.
+const TUNE_NOISE_SEED: u64 = 0x7475_6e65;
+/// Perturbed copies of every tune line per severity.
+const NOISE_DRAWS: u64 = 8;
+
+fn tune_noise_seed(k: usize, level: u64, draw: u64) -> u64 {
+    splitmix64(TUNE_NOISE_SEED ^ ((k as u64) << 8) ^ (level << 4) ^ draw)
+}
+
+/// Exact-intent accuracy of the rules baseline on noisy copies of the tune lines
+/// (`point_bench::perturb` at both severities), with and without the noise repair of
+/// `rules::normalized`. Tune lines only: the floors below were measured on them.
+#[test]
+fn rules_accuracy_on_noisy_tune_lines() {
+    let tune: Vec<Line> = dataset()
+        .into_iter()
+        .filter(|l| split_of(&l.id) == Some(InstructionSplit::Tune))
+        .collect();
+    let verbose = std::env::var_os("POINT_RULES_VERBOSE").is_some();
+    let before = |t: &str| classify_without_repair(t).intents;
+    let after = |t: &str| classify(t).intents;
+    let n = tune.len();
+    let rate = |ok: usize, total: usize| ok as f64 / total.max(1) as f64;
+    let clean_before = tune.iter().filter(|l| before(&l.text) == l.intents).count();
+    let clean_after = tune.iter().filter(|l| after(&l.text) == l.intents).count();
+    if verbose {
+        for line in &tune {
+            let plain = classify_without_repair(&line.text).votes;
+            let fixed = normalized(&line.text);
+            if classify(&line.text).votes != plain {
+                eprintln!("  repair changed the reading of clean {}: {fixed}", line.id);
+            }
+        }
+    }
+    eprintln!("rules baseline on tune lines, exact intents, without / with the noise repair:");
+    eprintln!(
+        "  clean        n={n:>5}  {:>5.1} %  {:>5.1} %",
+        100.0 * rate(clean_before, n),
+        100.0 * rate(clean_after, n)
+    );
+    let mut noisy = Vec::new();
+    for (level, name, severity) in [(0, "low", SEVERITY_LOW), (1, "high", SEVERITY_HIGH)] {
+        let (mut total, mut ok_before, mut ok_after) = (0usize, 0usize, 0usize);
+        for (k, line) in tune.iter().enumerate() {
+            for draw in 0..NOISE_DRAWS {
+                let text = perturb(&line.text, tune_noise_seed(k, level, draw), severity);
+                let got = after(&text);
+                total += 1;
+                ok_before += usize::from(before(&text) == line.intents);
+                ok_after += usize::from(got == line.intents);
+                if verbose && got != line.intents && after(&line.text) == line.intents {
+                    eprintln!(
+                        "  noisy miss {} {name} {:?} -> {got:?}: {text}",
+                        line.id, line.intents
+                    );
+                }
+            }
+        }
+        let (b, a) = (rate(ok_before, total), rate(ok_after, total));
+        eprintln!(
+            "  noisy {name:<5}  n={total:>5}  {:>5.1} %  {:>5.1} %",
+            100.0 * b,
+            100.0 * a
+        );
+        noisy.push((name, b, a));
+    }
+
+    // The repair must not cost a clean tune line.
+    assert!(
+        clean_after >= clean_before,
+        "the repair lowers clean tune accuracy: {clean_after} < {clean_before} of {n}"
+    );
+    // Floors measured on these noisy tune lines when the repair was written (8 copies per
+    // line and severity): without it 60.1 % (low) and 46.5 % (high), with it 72.7 % and
+    // 67.0 %; each floor sits about 4 points below, so a rewording passes and a broken
+    // repair does not.
+    for ((name, b, a), floor) in noisy.into_iter().zip([0.69, 0.63]) {
+        assert!(
+            a >= floor,
+            "noisy {name} tune accuracy {a:.3} is below {floor}"
+        );
+        assert!(
+            a >= b + 0.08,
+            "the repair gains too little on noisy {name} tune lines: {b:.3} -> {a:.3}"
+        );
+    }
 }

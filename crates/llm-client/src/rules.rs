@@ -10,6 +10,11 @@
 //! mostly fail; that is the point of measuring it.
 //!
 //! How a text is read:
+//! 0. Repair typing and dictation noise ([`noise`], see [`normalized`]): misspelt words are
+//!    corrected against one vocabulary (the words of the patterns below and common English
+//!    words), fillers ("uh", "you know") dropped, dictation slips that their neighbours make
+//!    unambiguous fixed ("write lane" → right lane, "pull over hear" → here) and number words
+//!    written as digits ("sixty" → 60). [`classify_without_repair`] skips this step.
 //! 1. Lower-case it, split it into clauses at punctuation, at sequencing words ("then",
 //!    "after", "once", "and") and score every clause against the pattern table. A negated
 //!    manoeuvre ("don't pass", "no lane changes") votes for `keep_lane`.
@@ -44,6 +49,8 @@ use serde::{Deserialize, Serialize};
 use crate::oracle::{Behaviour, Intent, RoadContext, expand_intents};
 use point_sim::AgentKind;
 use point_sim::scene_graph::SceneGraph;
+
+pub mod noise;
 
 /// The points of interest of the POINT vocabulary, with the spellings the classifier accepts.
 pub const POIS: [(&str, &str); 8] = [
@@ -303,10 +310,10 @@ const RULES: &[Rule] = {
     ]
 };
 
-/// Replaces every `{NAME}` in `pattern` by the [`vocabulary`] entry `NAME`.
-fn expand_vocabulary(pattern: &str) -> String {
+/// The [`vocabulary`] entries by the name the patterns use for them.
+const VOCABULARY_TABLE: [(&str, &str); 33] = {
     use vocabulary::*;
-    let table: [(&str, &str); 33] = [
+    [
         ("MOVE", MOVE),
         ("LANE", LANE),
         ("LEFT", LEFT),
@@ -340,9 +347,13 @@ fn expand_vocabulary(pattern: &str) -> String {
         ("NOT_SPEED_UNIT", NOT_SPEED_UNIT),
         ("NUM", NUM),
         ("UNIT", UNIT),
-    ];
+    ]
+};
+
+/// Replaces every `{NAME}` in `pattern` by the [`vocabulary`] entry `NAME`.
+fn expand_vocabulary(pattern: &str) -> String {
     let mut out = pattern.to_string();
-    for (name, value) in table {
+    for (name, value) in VOCABULARY_TABLE {
         out = out.replace(&format!("{{{name}}}"), value);
     }
     out
@@ -425,13 +436,38 @@ pub struct Classification {
     pub votes: Vec<ClauseVote>,
 }
 
-/// Lower-cases, unifies apostrophes, collapses whitespace, keeps decimal points inside
-/// numbers out of the clause splitter, drops the "and" of "one hundred and ten", joins a
-/// repeated "whoa, whoa" into one clause and marks "stop" as a noun ("the bus stop", "my
-/// stop") as `stopplace`, so that it is not read as the verb.
-fn normalize(text: &str) -> String {
+/// The vocabulary of the spelling step of [`normalize`]: the words of the pattern table, of
+/// the concept [`vocabulary`] and of the places, and [`noise::GENERAL_WORDS`].
+static VOCABULARY: LazyLock<noise::Vocabulary> = LazyLock::new(|| {
+    let expand = |p: &str| expand_vocabulary(&expand_vocabulary(p));
+    let patterns: Vec<String> = RULES
+        .iter()
+        .map(|r| r.pattern)
+        .chain(VOCABULARY_TABLE.iter().map(|(_, v)| *v))
+        .chain(POIS.iter().map(|(_, p)| *p))
+        .map(expand)
+        .collect();
+    noise::Vocabulary::new(patterns.iter().map(String::as_str))
+});
+
+/// The text the patterns read: lower-cased, apostrophes unified, whitespace collapsed, the
+/// noise repaired ([`noise`]: spelling, fillers, dictation slips, number words to digits),
+/// decimal points inside numbers kept out of the clause splitter, the "and" of "one hundred
+/// and ten" dropped, a repeated "whoa, whoa" joined into one clause and "stop" as a noun
+/// ("the bus stop", "my stop") marked as `stopplace`, so that it is not read as the verb.
+pub fn normalized(text: &str) -> String {
+    normalize(text, true)
+}
+
+/// [`normalized`], with the noise repair only when `repair` is set.
+fn normalize(text: &str, repair: bool) -> String {
     let lower = text.to_lowercase().replace(['’', '‘', '`'], "'");
     let words = lower.split_whitespace().collect::<Vec<_>>().join(" ");
+    let words = if repair {
+        noise::repair(&words, &VOCABULARY)
+    } else {
+        words
+    };
     let chars: Vec<char> = words.chars().collect();
     let mut out = String::with_capacity(words.len());
     for (i, &c) in chars.iter().enumerate() {
@@ -454,6 +490,36 @@ fn normalize(text: &str) -> String {
         .into_owned()
 }
 
+/// The English number words 0–19, in order: the one copy the rules'
+/// number reading, their noise repair and the benchmark's perturber use.
+pub const NUMBER_WORDS: [&str; 20] = [
+    "zero",
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+];
+
+/// The English tens 20–90, in order ("twenty" is 20).
+pub const TENS_WORDS: [&str; 8] = [
+    "twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety",
+];
+
 /// The value of a number in digits or English words ("28", "28.5", "sixty",
 /// "twenty-eight", "one hundred ten"); `None` when it is neither.
 pub fn number_value(text: &str) -> Option<f64> {
@@ -461,31 +527,8 @@ pub fn number_value(text: &str) -> Option<f64> {
     if let Ok(v) = text.parse::<f64>() {
         return Some(v);
     }
-    const SMALL: [&str; 20] = [
-        "zero",
-        "one",
-        "two",
-        "three",
-        "four",
-        "five",
-        "six",
-        "seven",
-        "eight",
-        "nine",
-        "ten",
-        "eleven",
-        "twelve",
-        "thirteen",
-        "fourteen",
-        "fifteen",
-        "sixteen",
-        "seventeen",
-        "eighteen",
-        "nineteen",
-    ];
-    const TENS: [&str; 8] = [
-        "twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety",
-    ];
+    const SMALL: [&str; 20] = NUMBER_WORDS;
+    const TENS: [&str; 8] = TENS_WORDS;
     let mut total = 0u32;
     let mut any = false;
     for word in text
@@ -630,17 +673,25 @@ fn specs_of(
 
 /// Classifies an instruction text into intents with parameters, without scene context.
 pub fn classify(text: &str) -> Classification {
-    let text = normalize(text);
+    classify_normalized(&normalize(text, true))
+}
+
+/// [`classify`] without the noise repair of [`normalized`] (the ablation that measures it).
+pub fn classify_without_repair(text: &str) -> Classification {
+    classify_normalized(&normalize(text, false))
+}
+
+fn classify_normalized(text: &str) -> Classification {
     let c = &*COMPILED;
     let clauses: Vec<&str> = c
         .splitter
-        .split(&text)
+        .split(text)
         .map(str::trim)
         .filter(|clause| !clause.is_empty())
         .collect();
     let speeds: Vec<f64> = clauses.iter().filter_map(|cl| clause_speed(cl)).collect();
     let votes: Vec<ClauseVote> = clauses.iter().filter_map(|cl| score_clause(cl)).collect();
-    let sequenced = c.sequencing.is_match(&text);
+    let sequenced = c.sequencing.is_match(text);
     let commands: Vec<&ClauseVote> = votes.iter().filter(|v| v.command).collect();
     let chosen: Vec<&ClauseVote> = if sequenced && votes.len() >= 2 {
         votes.iter().collect()
@@ -665,7 +716,7 @@ pub fn classify(text: &str) -> Classification {
     }
     // "two lanes left": a single change intent becomes two.
     if let [one @ (Intent::ChangeLeft | Intent::ChangeRight)] = intents.as_slice()
-        && c.two_lanes.is_match(&text)
+        && c.two_lanes.is_match(text)
     {
         intents = vec![*one, *one];
         kept_votes.push(kept_votes[0].clone());
@@ -681,7 +732,7 @@ pub fn classify(text: &str) -> Classification {
     let poi = c
         .pois
         .iter()
-        .find(|(_, re)| re.is_match(&text))
+        .find(|(_, re)| re.is_match(text))
         .map(|(name, _)| (*name).to_string())
         .filter(|_| intents.iter().any(|i| i.is_terminal()));
     let specs = specs_of(&intents, &kept_votes, &speeds, poi.as_deref());
@@ -996,5 +1047,86 @@ mod tests {
             out.behaviours,
             vec![Behaviour::ChangeRight, Behaviour::Decelerate]
         );
+    }
+
+    #[test]
+    fn misspelt_and_dictated_instructions_are_repaired() {
+        assert_eq!(intents("plz chnage to teh left lane"), vec![ChangeLeft]);
+        assert_eq!(intents("overtak the car ahaed"), vec![Overtake]);
+        assert_eq!(intents("pul over hear pls"), vec![PullOver]);
+        let c = classify("slwo down to sixty km/h");
+        assert_eq!(c.intents, vec![Decelerate]);
+        // 60 / 3.6 = 16.666…
+        assert_eq!(c.specs[0].target_speed_mps, Some(16.67));
+        // Without the repair they all fall to keep_lane.
+        for text in [
+            "plz chnage to teh left lane",
+            "overtak the car ahaed",
+            "pul over hear pls",
+        ] {
+            assert_eq!(
+                classify_without_repair(text).intents,
+                vec![KeepLane],
+                "{text}"
+            );
+        }
+        assert_eq!(
+            normalized("plz chnage to teh left lane"),
+            "please change to the left lane"
+        );
+        assert_eq!(normalized("pul over hear pls"), "pull over here please");
+        assert_eq!(
+            normalized("slwo down to sixty km/h"),
+            "slow down to 60 km/h"
+        );
+    }
+
+    #[test]
+    fn dictation_slips_and_fillers() {
+        assert_eq!(intents("Write lane, please"), vec![ChangeRight]);
+        assert_eq!(intents("Move into the write lane"), vec![ChangeRight]);
+        assert_eq!(intents("merge lift when you can"), vec![ChangeLeft]);
+        assert_eq!(intents("go to the lift lane"), vec![ChangeLeft]);
+        assert_eq!(intents("uh, pull, um, over"), vec![PullOver]);
+        assert_eq!(intents("Pull like over, you know"), vec![PullOver]);
+        assert_eq!(intents("so down please"), vec![Decelerate]);
+        assert_eq!(intents("speech up"), vec![Accelerate]);
+        let c = classify("slow down two forty-five mph");
+        assert_eq!(c.intents, vec![Decelerate]);
+        // 45 mph = 45 × 0.44704 = 20.1168 m/s.
+        assert_eq!(c.specs[0].target_speed_mps, Some(20.12));
+        // A verb "like" stays.
+        assert_eq!(normalized("I'd like you to stop"), "i'd like you to stop");
+    }
+
+    #[test]
+    fn number_words_become_digits() {
+        assert_eq!(normalized("sixty"), "60");
+        assert_eq!(normalized("forty-five and forty five"), "45 and 45");
+        assert_eq!(normalized("one hundred twenty"), "120");
+        assert_eq!(normalized("one hundred and twenty"), "120");
+        assert_eq!(
+            normalized("the left one, two lanes"),
+            "the left one, two lanes"
+        );
+        assert_eq!(speed("go one hundred twenty"), Some(33.33));
+        assert_eq!(speed("drive at forty five mph"), Some(20.12));
+    }
+
+    #[test]
+    fn the_repair_leaves_correct_words_and_numbers_alone() {
+        for text in [
+            "please change to the left lane when it is clear",
+            "the truck ahead is slow, overtake it",
+            "set speed to 28.5 m/s",
+            "go 60 mph",
+            "i told them 3 o'clock and it's 2:55",
+        ] {
+            let plain = normalize(text, false);
+            assert_eq!(normalized(text), plain, "{text}");
+            assert_eq!(classify(text), classify_without_repair(text), "{text}");
+        }
+        // An ambiguous typo ("bame": game, name, came, same ...) is left alone.
+        assert_eq!(normalized("the bame lane"), "the bame lane");
     }
 }

@@ -25,6 +25,8 @@
 //! - [`real`] builds the run-time `real` split from recorded NGSIM traffic
 //!   (CommonRoad files, through `point-import`).
 //! - [`user`] makes one pair from a user's own file (`run --scenario`).
+//! - [`variants`] reads the instruction variants (`variants.jsonl`,
+//!   `noise.jsonl`) and expands a split into a robustness replay's pairs.
 //! - [`splits`] names the splits (`test`, `tune`, `dev`, `smoke`, and the run-time `real`)
 //!   and loads them ([`load_split`]).
 //! - [`regen`] rewrites every generated file byte for byte ([`regenerate`])
@@ -32,7 +34,8 @@
 //!
 //! The data directory (`data/point` in the repository) holds
 //! `instructions.jsonl` (input), `scenarios/`, `pairs.jsonl` and `splits/`
-//! (all generated).
+//! (all generated), and the variants `variants.jsonl` (input) and
+//! `noise.jsonl` (generated from it).
 
 pub mod admission;
 pub mod aggression;
@@ -53,6 +56,7 @@ pub mod start;
 pub(crate) mod test_scenes;
 pub mod traffic;
 pub mod user;
+pub mod variants;
 
 pub use generator::GENERATOR_VERSION;
 pub use instructions::{

@@ -208,6 +208,11 @@ pub struct Pair {
     /// to the neutral driver's completion time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_budget_s: Option<f64>,
+    /// Set only on the copies of a robustness replay: the variant (whose
+    /// text [`Pair::instruction`] holds, unless the copy is its base run);
+    /// never in `pairs.jsonl`.
+    #[serde(skip)]
+    pub variant: Option<super::variants::VariantRef>,
 }
 
 /// What a method may know of a pair: the instruction and where it is
@@ -594,6 +599,7 @@ pub fn build_pairs_with(
                 },
                 overtake_agent: overtake_agent_for(ins, &ctx.facts),
                 time_budget_s: Some(budget),
+                variant: None,
             }
         })
         .collect();

@@ -173,6 +173,7 @@ pub fn prepare(
             road: "user".into(),
         },
         overtake_agent: None,
+        variant: None,
         time_budget_s: None,
     };
     Ok((pair, s))
