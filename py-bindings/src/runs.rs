@@ -450,6 +450,7 @@ fn bench_py(
         cancel: cancel.clone(),
         variants: None,
         variant_limit: None,
+        request_timeout: None,
     };
     let outcome =
         crate::blocking::run(py, &cancel, || runner::run(&cfg))?.map_err(|e| bench_error(py, e))?;

@@ -27,6 +27,7 @@ fn config(out: PathBuf, methods: Vec<Method>, jobs: usize, limit: Option<usize>)
         cancel: Default::default(),
         variants: None,
         variant_limit: None,
+        request_timeout: None,
     }
 }
 

@@ -80,6 +80,7 @@ fn the_real_split_has_200_pairs_on_both_road_kinds_and_runs_without_crashing() {
         cancel: Default::default(),
         variants: None,
         variant_limit: None,
+        request_timeout: None,
     };
     let outcome = runner::run(&cfg).expect("the real split runs");
     assert_eq!(outcome.records.len(), 2 * limit);

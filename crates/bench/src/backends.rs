@@ -3,6 +3,16 @@
 //! [`Interpreter`] or [`Paradigm`] here. Their fallbacks always say why
 //! ([`Explained`]), and a pair's label reaches only the oracle, sealed
 //! ([`SealedLabel`]).
+//!
+//! HTTP backends (URLs, `local`, and the targets of `record:`) limit each
+//! request, from connecting to the last body byte, to the request timeout:
+//! [`DEFAULT_REQUEST_TIMEOUT`] (120 s) for URLs and
+//! [`DEFAULT_LOCAL_REQUEST_TIMEOUT`] (600 s) for the local server on two
+//! busy cores, or what `--request-timeout` says for both
+//! ([`BackendOptions`], `RunConfig::request_timeout`). A failed request is retried
+//! by the client's default [`point_llm_client::RetryPolicy`] (4 tries, waits
+//! capped at 30 s), so one call ends within 4 timeouts plus 90 s of waits
+//! at most; the repair round is not sent after a transport failure.
 
 use crate::dataset::Pair;
 use crate::llm_spec::{API_KEY_ENV, LlmSpec, LlmTarget};
@@ -16,8 +26,8 @@ use point_llm_client::paradigms::{
 };
 use point_llm_client::pipeline::{CallRecord, Finding, RequestOptions, Stage};
 use point_llm_client::{
-    BackendInfo, CacheEntry, LlmBackend, LlmError, LocalBackend, LocalConfig, OpenAiBackend,
-    OpenAiConfig, Recording, Replay,
+    BackendInfo, CacheEntry, FixedReply, LlmBackend, LlmError, LocalBackend, LocalConfig,
+    OpenAiBackend, OpenAiConfig, Recording, Replay,
 };
 use point_schedule_dsl::{Behaviour, Context};
 use point_sim::SceneGraph;
@@ -26,6 +36,43 @@ use std::fmt;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
+
+/// The request timeout of URL backends when none is given: a few thousand
+/// tokens from a slow hosted model fit in it.
+pub const DEFAULT_REQUEST_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The request timeout of the `local` llama-server when none is given: the
+/// interpretation prompt is ~3k tokens, and on two busy cores one call can
+/// take minutes.
+pub const DEFAULT_LOCAL_REQUEST_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// The longest request timeout accepted (a day).
+pub const MAX_REQUEST_TIMEOUT: Duration = Duration::from_secs(86_400);
+
+/// Parses a `--request-timeout` value: seconds, above 0 and at most
+/// [`MAX_REQUEST_TIMEOUT`] (fractions allowed, e.g. `0.5`).
+pub fn parse_request_timeout(s: &str) -> Result<Duration, String> {
+    let secs: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if !(secs > 0.0 && secs <= MAX_REQUEST_TIMEOUT.as_secs_f64()) {
+        return Err(format!(
+            "{s} s is out of range: the timeout must be above 0 and at most {} s",
+            MAX_REQUEST_TIMEOUT.as_secs()
+        ));
+    }
+    Duration::try_from_secs_f64(secs).map_err(|e| format!("{s} s: {e}"))
+}
+
+/// How the backends of an invocation are built.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BackendOptions {
+    /// The limit on one HTTP request (URLs and `local`); `None`:
+    /// [`DEFAULT_REQUEST_TIMEOUT`] for URLs and
+    /// [`DEFAULT_LOCAL_REQUEST_TIMEOUT`] for `local`.
+    pub request_timeout: Option<Duration>,
+}
 
 /// Why the interpreter backends of an invocation could not be set up.
 #[derive(Debug, thiserror::Error)]
@@ -38,6 +85,17 @@ pub enum BackendError {
     ModelRequired {
         /// The backend as given.
         spec: String,
+    },
+    /// The file of a `reply:FILE` backend cannot be read.
+    #[error("--llm {spec}: cannot read the reply file {path}: {source}")]
+    ReplyUnreadable {
+        /// The backend as given.
+        spec: String,
+        /// The reply file.
+        path: String,
+        /// Why it cannot be read.
+        #[source]
+        source: std::io::Error,
     },
     /// The replay cache does not exist.
     #[error(
@@ -115,6 +173,7 @@ impl fmt::Debug for Backends {
 /// Builds backends, sharing the local server and URL clients.
 struct Builder<'a> {
     model: Option<&'a str>,
+    options: BackendOptions,
     local: Option<Arc<dyn LlmBackend>>,
     urls: BTreeMap<String, Arc<dyn LlmBackend>>,
 }
@@ -135,9 +194,10 @@ impl Builder<'_> {
                     return Ok(b.clone());
                 }
                 let config = LocalConfig {
-                    // The interpretation prompt is ~3k tokens; on two busy
-                    // cores one call can take minutes.
-                    request_timeout: Duration::from_secs(600),
+                    request_timeout: self
+                        .options
+                        .request_timeout
+                        .unwrap_or(DEFAULT_LOCAL_REQUEST_TIMEOUT),
                     ..LocalConfig::from_env()
                 };
                 let b: Arc<dyn LlmBackend> =
@@ -154,6 +214,10 @@ impl Builder<'_> {
                 }
                 let config = OpenAiConfig {
                     api_key_env: std::env::var_os(API_KEY_ENV).map(|_| API_KEY_ENV.to_string()),
+                    request_timeout: self
+                        .options
+                        .request_timeout
+                        .unwrap_or(DEFAULT_REQUEST_TIMEOUT),
                     ..OpenAiConfig::new(url.clone(), model)
                 };
                 let b: Arc<dyn LlmBackend> =
@@ -261,6 +325,20 @@ impl Builder<'_> {
                 })?;
                 Ok(Arc::new(rec))
             }
+            LlmSpec::Reply { file } => {
+                let reply = FixedReply::from_file(file).map_err(|e| match e {
+                    LlmError::Io { source, .. } => BackendError::ReplyUnreadable {
+                        spec: spec.to_string(),
+                        path: file.clone(),
+                        source,
+                    },
+                    source => BackendError::Backend {
+                        spec: spec.to_string(),
+                        source,
+                    },
+                })?;
+                Ok(Arc::new(dsl_as_json(file, reply)))
+            }
             LlmSpec::Replay { file, target } => {
                 if !Path::new(file).is_file() {
                     return Err(BackendError::ReplayMissing {
@@ -280,11 +358,46 @@ impl Builder<'_> {
     }
 }
 
+/// A `reply:FILE.dsl` in the DSL's text syntax answers with the schedule's
+/// JSON wire form (what a model is asked for), noted in every reply; any
+/// other file, or a `.dsl` that does not parse, answers verbatim.
+fn dsl_as_json(file: &str, reply: FixedReply) -> FixedReply {
+    if !file.ends_with(".dsl") {
+        return reply;
+    }
+    match point_schedule_dsl::syntax::parse(reply.text()) {
+        Ok((schedule, _)) => {
+            let json = point_schedule_dsl::json::to_json_pretty(&schedule);
+            let mut converted = FixedReply::new(json, file).with_note(format!(
+                "{file}: the text syntax was converted to the JSON wire format at set-up"
+            ));
+            for note in reply.notes() {
+                converted = converted.with_note(note.clone());
+            }
+            converted
+        }
+        Err(e) => reply.with_note(format!(
+            "{file}: not the DSL text syntax ({}); sent as it is",
+            e.message
+        )),
+    }
+}
+
 impl Backends {
     /// Sets up the backends for `specs`; `model` is the `--model` name
     /// (required by URL backends, and choosing among the recordings of a
-    /// `replay:FILE` that holds several). Offline specs need nothing.
+    /// `replay:FILE` that holds several). Offline specs need nothing. The
+    /// request timeouts are the defaults; see [`Backends::with_options`].
     pub fn new(specs: &[LlmSpec], model: Option<&str>) -> Result<Self, BackendError> {
+        Self::with_options(specs, model, BackendOptions::default())
+    }
+
+    /// [`Backends::new`] with explicit [`BackendOptions`].
+    pub fn with_options(
+        specs: &[LlmSpec],
+        model: Option<&str>,
+        options: BackendOptions,
+    ) -> Result<Self, BackendError> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .thread_name("point-llm")
@@ -294,6 +407,7 @@ impl Backends {
         let llms = runtime.block_on(async {
             let mut builder = Builder {
                 model,
+                options,
                 local: None,
                 urls: BTreeMap::new(),
             };
@@ -646,6 +760,58 @@ mod tests {
         assert!(e.to_string().contains(":1:"), "{e}");
 
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn reply_files_are_read_once_and_a_missing_one_is_named() {
+        let missing = std::env::temp_dir().join("point-no-such-reply.json");
+        let spec = LlmSpec::parse(&format!("reply:{}", missing.display())).unwrap();
+        let e = Backends::new(std::slice::from_ref(&spec), None).unwrap_err();
+        assert!(matches!(e, BackendError::ReplyUnreadable { .. }), "{e}");
+        assert!(
+            e.to_string().contains(&missing.display().to_string()),
+            "{e}"
+        );
+
+        let dir = std::env::temp_dir().join(format!("point-reply-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("reply.txt");
+        // Not UTF-8: still a backend, the bytes go to the pipeline (lossily).
+        std::fs::write(&file, b"not \xff json").unwrap();
+        let spec = LlmSpec::parse(&format!("reply:{}", file.display())).unwrap();
+        let b = Backends::new(std::slice::from_ref(&spec), None).unwrap();
+        assert_eq!(b.model(&spec), "reply");
+        std::fs::remove_file(&file).unwrap();
+        // Read at set-up: the file is gone, the reply stays.
+        let reply = b
+            .block_on(
+                b.backend(&spec)
+                    .unwrap()
+                    .chat(&point_llm_client::ChatRequest::new(vec![])),
+            )
+            .unwrap();
+        assert_eq!(reply.text, "not \u{fffd} json");
+        assert_eq!(reply.finish_reason, "stop");
+        assert!(
+            reply.notes[0].contains("not valid UTF-8"),
+            "{:?}",
+            reply.notes
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn request_timeouts_parse_as_bounded_seconds() {
+        assert_eq!(parse_request_timeout("2"), Ok(Duration::from_secs(2)));
+        assert_eq!(
+            parse_request_timeout(" 0.25 "),
+            Ok(Duration::from_millis(250))
+        );
+        assert_eq!(parse_request_timeout("86400"), Ok(MAX_REQUEST_TIMEOUT));
+        for bad in ["0", "-1", "NaN", "inf", "1e300", "86401", "soon", ""] {
+            assert!(parse_request_timeout(bad).is_err(), "{bad}");
+        }
+        assert_eq!(BackendOptions::default().request_timeout, None);
     }
 
     #[test]

@@ -11,7 +11,7 @@
 
 use clap::Args;
 use miette::{IntoDiagnostic, LabeledSpan, NamedSource, Result, miette};
-use point_bench::backends::{Backends, Explained};
+use point_bench::backends::{BackendOptions, Backends, Explained};
 use point_bench::dataset;
 use point_bench::llm_spec::LlmSpec;
 use point_llm_client::interpret_file::{
@@ -24,7 +24,7 @@ use std::process::ExitCode;
 /// Arguments of `point-bench interpret`.
 #[derive(Args, Debug, Clone)]
 pub struct InterpretArgs {
-    /// The backend: oracle, rules, local, an http(s):// base URL, record:FILE@TARGET or replay:FILE[@TARGET].
+    /// The backend: oracle, rules, local, an http(s):// base URL, record:FILE@TARGET, replay:FILE[@TARGET] or reply:FILE.
     #[arg(long)]
     llm: String,
     /// Input JSONL: {"id","instruction","context":{"lane_count","ego_lane"}} per line.
@@ -36,6 +36,11 @@ pub struct InterpretArgs {
     /// Model name for URL backends (the API key comes from POINT_LLM_API_KEY, if set).
     #[arg(long)]
     model: Option<String>,
+    /// Limit on one HTTP request to an LLM server, from connecting to the last body byte, in
+    /// seconds (default 120 for URLs, 600 for local). Each of the up to 4 tries of a call gets
+    /// its own.
+    #[arg(long, value_name = "SECONDS", value_parser = point_bench::backends::parse_request_timeout)]
+    request_timeout: Option<std::time::Duration>,
     /// Leave the scene description out of the prompt (the "w.o. Context" ablation).
     #[arg(long)]
     no_context: bool,
@@ -76,9 +81,13 @@ fn bad_line(path: &Path, line: usize, why: &str) -> miette::Report {
 /// Runs `point-bench interpret`.
 pub fn interpret(args: InterpretArgs) -> Result<ExitCode> {
     let spec = LlmSpec::parse(&args.llm).map_err(|e| miette!("--llm: {e}"))?;
-    let backends = Backends::new(std::slice::from_ref(&spec), args.model.as_deref())
-        .map_err(|e| miette!("{e}"))?
-        .with_max_tokens(args.max_tokens);
+    let options = BackendOptions {
+        request_timeout: args.request_timeout,
+    };
+    let backends =
+        Backends::with_options(std::slice::from_ref(&spec), args.model.as_deref(), options)
+            .map_err(|e| miette!("{e}"))?
+            .with_max_tokens(args.max_tokens);
     let interpreter: Box<dyn Interpreter> = match &spec {
         LlmSpec::Oracle => {
             let data =

@@ -10,6 +10,7 @@
 //! | `http(s)://HOST/v1` | any OpenAI-compatible `/v1/chat/completions` endpoint; needs `--model NAME` |
 //! | `record:FILE@TARGET` | answers from `TARGET` (`local` or a URL) and appends every exchange to the JSONL cache `FILE` |
 //! | `replay:FILE[@TARGET]` | answers from the cache `FILE` only; a request it does not hold is a cache miss (a fallback run whose diagnostics say so) |
+//! | `reply:FILE` | answers every request with the bytes of `FILE` verbatim, as if a model had said them (read once at set-up; model name `reply`; 0 tokens counted): a hand-written schedule, or any text, through the full LLM pipeline, repair round and fallback included |
 //!
 //! `replay:FILE` without a target replays the one endpoint and model the file
 //! holds (with `--model` choosing among several); `replay:FILE@TARGET` names
@@ -71,6 +72,11 @@ pub enum LlmSpec {
         /// Whose recordings to replay; `None`: the one the file holds.
         target: Option<LlmTarget>,
     },
+    /// Answers every request with the bytes of `file`, as if a model had said them.
+    Reply {
+        /// The reply file.
+        file: String,
+    },
 }
 
 fn is_url(s: &str) -> bool {
@@ -128,6 +134,14 @@ impl LlmSpec {
                 target,
             });
         }
+        if let Some(file) = s.strip_prefix("reply:") {
+            if file.is_empty() {
+                return Err(format!("`{s}`: no reply file named after `reply:`"));
+            }
+            return Ok(LlmSpec::Reply {
+                file: file.to_string(),
+            });
+        }
         if let Some(rest) = s.strip_prefix("replay:") {
             let (file, target) = split_target(rest);
             if file.is_empty() {
@@ -139,7 +153,7 @@ impl LlmSpec {
             });
         }
         Err(format!(
-            "unsupported --llm backend `{s}`; expected oracle, rules, local, an http(s):// base URL, record:FILE@TARGET or replay:FILE[@TARGET] (TARGET: local or a URL)"
+            "unsupported --llm backend `{s}`; expected oracle, rules, local, an http(s):// base URL, record:FILE@TARGET, replay:FILE[@TARGET] (TARGET: local or a URL) or reply:FILE"
         ))
     }
 
@@ -151,7 +165,8 @@ impl LlmSpec {
             .collect()
     }
 
-    /// Whether this is a language model (not `oracle` or `rules`).
+    /// Whether this is a language model (not `oracle` or `rules`): `reply:FILE` counts, as its
+    /// text goes through the LLM pipeline.
     pub fn is_llm(&self) -> bool {
         !matches!(self, LlmSpec::Oracle | LlmSpec::Rules)
     }
@@ -169,6 +184,7 @@ impl fmt::Display for LlmSpec {
                 Some(t) => write!(f, "replay:{file}@{t}"),
                 None => write!(f, "replay:{file}"),
             },
+            LlmSpec::Reply { file } => write!(f, "reply:{file}"),
         }
     }
 }
@@ -190,6 +206,8 @@ mod tests {
             "replay:/tmp/c.jsonl",
             "replay:/tmp/c.jsonl@local",
             "replay:cache@2024.jsonl@https://h/v1",
+            "reply:my.dsl",
+            "reply:/tmp/with@at:colon.json",
         ] {
             let spec = LlmSpec::parse(s).unwrap_or_else(|e| panic!("{s}: {e}"));
             assert_eq!(spec.to_string(), s);
@@ -208,6 +226,13 @@ mod tests {
         );
         assert!(!LlmSpec::Oracle.is_llm() && !LlmSpec::Rules.is_llm());
         assert!(LlmSpec::Local.is_llm());
+        assert_eq!(
+            LlmSpec::parse("reply:a.json").unwrap(),
+            LlmSpec::Reply {
+                file: "a.json".into()
+            }
+        );
+        assert!(LlmSpec::parse("reply:a.json").unwrap().is_llm());
     }
 
     #[test]
@@ -225,6 +250,7 @@ mod tests {
             ("record:c.jsonl", "record:FILE@local"),
             ("record:@local", "no cache file"),
             ("replay:", "no cache file"),
+            ("reply:", "no reply file"),
             ("http://", "no host"),
         ] {
             let e = LlmSpec::parse(s).unwrap_err();

@@ -149,12 +149,19 @@ struct RunArgs {
     /// an http(s):// base URL of an OpenAI-compatible server (needs --model; API key from
     /// POINT_LLM_API_KEY if set), record:FILE@TARGET (answers from TARGET = local or a URL and
     /// appends every exchange to the JSONL cache FILE), replay:FILE[@TARGET] (answers from FILE
-    /// only; without @TARGET it replays the one model FILE holds).
+    /// only; without @TARGET it replays the one model FILE holds), reply:FILE (answers every
+    /// request with the bytes of FILE, as if a model had said them: a hand-written schedule
+    /// through the LLM pipeline).
     #[arg(long, default_value = "oracle,rules", verbatim_doc_comment)]
     llm: String,
     /// Model name for URL backends (also picks among the models a replay:FILE holds).
     #[arg(long)]
     model: Option<String>,
+    /// Limit on one HTTP request to an LLM server, from connecting to the last body byte, in
+    /// seconds (default 120 for URLs, 600 for local). Each of the up to 4 tries of a call gets
+    /// its own; a server that trickles its answer is cut off too.
+    #[arg(long, value_name = "SECONDS", value_parser = point_bench::backends::parse_request_timeout)]
+    request_timeout: Option<std::time::Duration>,
     /// Also run the `ours` no-context ablation.
     #[arg(long)]
     no_context: bool,
@@ -228,6 +235,9 @@ struct RobustnessArgs {
     /// Model name for URL backends (also picks among the models a replay:FILE holds).
     #[arg(long)]
     model: Option<String>,
+    /// Limit on one HTTP request to an LLM server, in seconds, as for `run --request-timeout`.
+    #[arg(long, value_name = "SECONDS", value_parser = point_bench::backends::parse_request_timeout)]
+    request_timeout: Option<std::time::Duration>,
     /// Families, comma-separated: paraphrase, ambiguity, noise, misleading, or all.
     #[arg(long, default_value = "all")]
     families: String,
@@ -291,6 +301,7 @@ fn robustness(args: RobustnessArgs) -> Result<ExitCode> {
         cancel: cancel_on_signals(),
         variants: Some(families),
         variant_limit: args.limit,
+        request_timeout: args.request_timeout,
     };
     let outcome = match runner::run(&cfg) {
         Err(e @ runner::BenchError::Cancelled { .. }) => {
@@ -300,7 +311,6 @@ fn robustness(args: RobustnessArgs) -> Result<ExitCode> {
         r => r.into_diagnostic()?,
     };
     let r = outcome
-        .summary
         .robustness
         .as_ref()
         .ok_or_else(|| miette!("no robustness figures were written"))?;
@@ -428,6 +438,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         cancel: cancel_on_signals(),
         variants: None,
         variant_limit: None,
+        request_timeout: args.request_timeout,
         shard: args
             .shard
             .as_deref()

@@ -278,10 +278,6 @@ pub struct Summary {
     /// recorded window alone, and how the runs ended.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recorded: Option<RecordedWindow>,
-    /// A robustness replay's Table 3 (`robustness.json`); the other tables
-    /// count the base lines' runs only.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub robustness: Option<crate::robustness::Robustness>,
 }
 
 /// The `real` split's extra figures.
@@ -423,7 +419,7 @@ fn intent_key(r: &RunRecord) -> String {
 /// every setting.
 ///
 /// Runs of instruction variants (a robustness replay) are left out here:
-/// [`crate::robustness`] reports them.
+/// the robustness report (Table 3) reads them.
 pub fn summarize(records: &[RunRecord], timing: TimingBlock) -> Summary {
     let base: Vec<RunRecord> = records
         .iter()
@@ -766,12 +762,6 @@ pub fn markdown(s: &Summary) -> String {
     }
     out.push_str("\n## Table 2: ablations\n\n");
     out.push_str(&table2(s));
-    if let Some(r) = &s.robustness {
-        out.push_str(
-            "\n## Table 3: instruction robustness (the same pairs, the words changed)\n\n",
-        );
-        out.push_str(&crate::robustness::table3(r));
-    }
     if !s.by_latency.is_empty() {
         out.push_str("\n## LLM latency sweep\n\n");
         out.push_str(&latency_table(s));

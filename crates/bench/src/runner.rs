@@ -179,6 +179,9 @@ pub struct RunConfig {
     /// In a robustness replay: at most this many base pairs (after the
     /// filters, in id order), each with all its variants.
     pub variant_limit: Option<usize>,
+    /// The limit on one HTTP request to an LLM server (`--request-timeout`);
+    /// `None`: the defaults of [`crate::backends::BackendOptions`].
+    pub request_timeout: Option<std::time::Duration>,
 }
 
 /// One of `count` deterministic parts of a selection (`--shard i/N`, for
@@ -252,6 +255,8 @@ pub struct Outcome {
     pub summary: Summary,
     /// Runs skipped because `results.jsonl` already had them.
     pub resumed: usize,
+    /// A robustness replay's report (`robustness.json`, Table 3).
+    pub robustness: Option<crate::robustness::Robustness>,
 }
 
 /// The run key: `pair[~variant]/method[@llm[#model]]/latency`; the model
@@ -358,7 +363,13 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
         cfg.latencies.clone()
     };
     // Backends first: the keys of LLM runs name the backend's model.
-    let backends = Backends::new(&cfg.llms, cfg.model.as_deref())?;
+    let backends = Backends::with_options(
+        &cfg.llms,
+        cfg.model.as_deref(),
+        crate::backends::BackendOptions {
+            request_timeout: cfg.request_timeout,
+        },
+    )?;
     let mut jobs = Vec::new();
     for (i, p) in pairs.iter().enumerate() {
         for &m in &cfg.methods {
@@ -553,28 +564,35 @@ pub fn run(cfg: &RunConfig) -> Result<Outcome, BenchError> {
     let timing = TimingBlock::of(&new, wall, cfg.jobs);
     let mut summary = report::summarize(&selected, timing);
     summary.provenance = Some(provenance);
+    let mut robustness = None;
+    let mut table = report::markdown(&summary);
     if cfg.variants.is_some() {
         let variants = dataset::variants::load_variants(&cfg.data_dir)?;
         let instructions = dataset::instructions::load_instructions(
             &cfg.data_dir.join(dataset::INSTRUCTIONS_FILE),
         )?;
-        let robustness = crate::robustness::summarize(&selected, &variants, &instructions);
+        let r = crate::robustness::summarize(&selected, &variants, &instructions);
         write_atomic(
             &cfg.out_dir.join("robustness.json"),
-            &(serde_json::to_string_pretty(&robustness).expect("robustness serializes") + "\n"),
+            &(serde_json::to_string_pretty(&r).expect("robustness serializes") + "\n"),
         )?;
-        summary.robustness = Some(robustness);
+        table.push_str(
+            "\n## Table 3: instruction robustness (the same pairs, the words changed)\n\n",
+        );
+        table.push_str(&crate::robustness::table3(&r));
+        robustness = Some(r);
     }
     write_atomic(
         &cfg.out_dir.join("summary.json"),
         &(serde_json::to_string_pretty(&summary).expect("summary serializes") + "\n"),
     )?;
-    write_atomic(&cfg.out_dir.join("table.md"), &report::markdown(&summary))?;
+    write_atomic(&cfg.out_dir.join("table.md"), &table)?;
     write_atomic(&cfg.out_dir.join("table.csv"), &report::csv(&summary))?;
     Ok(Outcome {
         records: selected,
         summary,
         resumed,
+        robustness,
     })
 }
 
@@ -674,6 +692,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Outcome, BenchError> {
         records,
         summary,
         resumed: 0,
+        robustness: None,
     })
 }
 

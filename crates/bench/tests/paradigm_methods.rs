@@ -55,6 +55,7 @@ fn config(
         cancel: Default::default(),
         variants: None,
         variant_limit: None,
+        request_timeout: None,
     }
 }
 

@@ -2,6 +2,11 @@
 //!
 //! [`Recording`] appends every successful exchange as one [`CacheEntry`] line; [`Replay`]
 //! answers from such a file only, so recorded runs re-run deterministically and for free.
+//!
+//! A file holds one reply per request: when a request is recorded a second time (a server
+//! that answers the same request differently, or a second `record:` run into the same file),
+//! the first reply stays, answers the recording run as it would answer a replay, and the reply
+//! carries a note saying so ([`ChatReply::notes`]).
 
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
@@ -82,16 +87,34 @@ pub struct CacheEntry {
 /// The file is opened in append mode (earlier lines are never touched); each line is written
 /// with a single write under a lock and flushed, so concurrent calls from several tasks never
 /// interleave. Failed calls are not recorded.
+///
+/// The live backend is asked every time, but the file keeps one reply per request key: for a
+/// key the file (or this recording) already holds, nothing is appended and the **first**
+/// reply answers, exactly as [`Replay`] will (so a recording run and its replay agree); when
+/// the live reply differed from it, the answer carries a note naming the key.
 pub struct Recording<B> {
     inner: B,
     path: PathBuf,
-    file: Mutex<File>,
+    state: Mutex<RecordingState>,
+}
+
+struct RecordingState {
+    file: File,
+    /// The first reply recorded for each key.
+    recorded: HashMap<String, ChatReply>,
 }
 
 impl<B: LlmBackend> Recording<B> {
-    /// Records `inner`'s exchanges to `path`, creating the file if needed.
+    /// Records `inner`'s exchanges to `path`, creating the file if needed. An existing file
+    /// is read first (its lines are checked as [`Replay::open`] checks them), so requests it
+    /// already holds keep their first reply.
     pub fn new(inner: B, path: impl Into<PathBuf>) -> Result<Self, LlmError> {
         let path = path.into();
+        let recorded = if path.exists() {
+            load(&path)?
+        } else {
+            HashMap::new()
+        };
         let file = OpenOptions::new()
             .create(true)
             .append(true)
@@ -103,7 +126,7 @@ impl<B: LlmBackend> Recording<B> {
         Ok(Self {
             inner,
             path,
-            file: Mutex::new(file),
+            state: Mutex::new(RecordingState { file, recorded }),
         })
     }
 
@@ -131,21 +154,42 @@ impl<B: LlmBackend> LlmBackend for Recording<B> {
     async fn chat(&self, req: &ChatRequest) -> Result<ChatReply, LlmError> {
         let reply = self.inner.chat(req).await?;
         let backend = self.inner.describe();
+        let key = cache_key(&backend, req);
+        let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(first) = state.recorded.get(&key) {
+            let mut kept = ChatReply {
+                from_cache: true,
+                ..first.clone()
+            };
+            if first.text != reply.text || first.finish_reason != reply.finish_reason {
+                kept.notes.push(format!(
+                    "record cache {} already holds a reply to this request (key {key}); kept the \
+                     first one, which answers here as it will under replay; the server's new, \
+                     different reply ({} characters, finish_reason {:?}) was not recorded",
+                    self.path.display(),
+                    reply.text.chars().count(),
+                    reply.finish_reason,
+                ));
+            }
+            return Ok(kept);
+        }
         let entry = CacheEntry {
-            key: cache_key(&backend, req),
+            key: key.clone(),
             backend,
             request: req.clone(),
             reply,
         };
         let mut line = serde_json::to_string(&entry).expect("cache entries always serialize");
         line.push('\n');
-        let mut file = self.file.lock().unwrap_or_else(PoisonError::into_inner);
-        file.write_all(line.as_bytes())
-            .and_then(|()| file.flush())
+        state
+            .file
+            .write_all(line.as_bytes())
+            .and_then(|()| state.file.flush())
             .map_err(|source| LlmError::Io {
                 path: self.path.clone(),
                 source,
             })?;
+        state.recorded.insert(key, entry.reply.clone());
         Ok(entry.reply)
     }
 }
@@ -169,35 +213,7 @@ impl Replay {
     /// not match their content are [`LlmError::CacheCorrupt`].
     pub fn open(path: impl Into<PathBuf>, recorded: BackendInfo) -> Result<Self, LlmError> {
         let path = path.into();
-        let io = |source| LlmError::Io {
-            path: path.clone(),
-            source,
-        };
-        let mut replies = HashMap::new();
-        for (i, line) in BufReader::new(File::open(&path).map_err(io)?)
-            .lines()
-            .enumerate()
-        {
-            let line = line.map_err(io)?;
-            if line.trim().is_empty() {
-                continue;
-            }
-            let corrupt = |why: String| LlmError::CacheCorrupt {
-                path: path.clone(),
-                line: i + 1,
-                why,
-            };
-            let entry: CacheEntry =
-                serde_json::from_str(&line).map_err(|e| corrupt(e.to_string()))?;
-            let key = cache_key(&entry.backend, &entry.request);
-            if key != entry.key {
-                return Err(corrupt(format!(
-                    "stored key {} does not match the content's key {key}",
-                    entry.key
-                )));
-            }
-            replies.entry(key).or_insert(entry.reply);
-        }
+        let replies = load(&path)?;
         Ok(Self {
             path,
             recorded,
@@ -214,6 +230,40 @@ impl Replay {
     pub fn is_empty(&self) -> bool {
         self.replies.is_empty()
     }
+}
+
+/// The first reply of each key in a cache file; every line is checked (unparsable lines and
+/// lines whose key does not match their content are [`LlmError::CacheCorrupt`]).
+fn load(path: &Path) -> Result<HashMap<String, ChatReply>, LlmError> {
+    let io = |source| LlmError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut replies = HashMap::new();
+    for (i, line) in BufReader::new(File::open(path).map_err(io)?)
+        .lines()
+        .enumerate()
+    {
+        let line = line.map_err(io)?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let corrupt = |why: String| LlmError::CacheCorrupt {
+            path: path.to_path_buf(),
+            line: i + 1,
+            why,
+        };
+        let entry: CacheEntry = serde_json::from_str(&line).map_err(|e| corrupt(e.to_string()))?;
+        let key = cache_key(&entry.backend, &entry.request);
+        if key != entry.key {
+            return Err(corrupt(format!(
+                "stored key {} does not match the content's key {key}",
+                entry.key
+            )));
+        }
+        replies.entry(key).or_insert(entry.reply);
+    }
+    Ok(replies)
 }
 
 #[async_trait::async_trait]

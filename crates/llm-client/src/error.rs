@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::Usage;
+
 /// Everything that can go wrong between a [`crate::ChatRequest`] and a [`crate::ChatReply`].
 #[derive(Debug, thiserror::Error)]
 pub enum LlmError {
@@ -31,6 +33,15 @@ pub enum LlmError {
         /// Underlying cause.
         why: String,
     },
+    /// The server started answering, then the connection broke before the body was complete
+    /// (closed or reset mid-body).
+    #[error("connection to {url} lost while reading the response: {why}")]
+    Interrupted {
+        /// Requested URL.
+        url: String,
+        /// Underlying cause.
+        why: String,
+    },
     /// The server answered 200 but the body is not a valid chat completion.
     #[error("bad response from {url}: {why}")]
     BadResponse {
@@ -52,6 +63,9 @@ pub enum LlmError {
         max_tokens: u32,
         /// The incomplete text, kept for run records.
         partial: String,
+        /// The tokens the server reports for the truncated reply: they were spent (and
+        /// billed) even though the text is unusable.
+        usage: Usage,
     },
     /// A replay cache has no entry for the request.
     #[error("replay cache {} has no entry for key {key} (record this request first)", path.display())]
@@ -106,11 +120,11 @@ pub enum LlmError {
 
 impl LlmError {
     /// Whether retrying the same request may succeed: 408, 429 and 5xx statuses,
-    /// timeouts and connection failures.
+    /// timeouts, connection failures and connections lost mid-body.
     pub fn is_transient(&self) -> bool {
         match self {
             Self::Http { status, .. } => matches!(status, 408 | 429 | 500..=599),
-            Self::Timeout { .. } | Self::Connect { .. } => true,
+            Self::Timeout { .. } | Self::Connect { .. } | Self::Interrupted { .. } => true,
             _ => false,
         }
     }

@@ -52,7 +52,9 @@ pub struct InterpretationRecord {
     pub usage: Usage,
     /// Latency summed over the calls (ms); the bench models it in simulation time.
     pub latency_ms: u64,
-    /// Free-form notes of offline interpreters (dropped steps, missing label, ...).
+    /// Free-form notes: of offline interpreters (dropped steps, missing label, ...), and of
+    /// the LLM pipeline on how its replies came about and were read (a recording that kept an
+    /// earlier reply, JSON taken from prose; see [`crate::pipeline::Validated::notes`]).
     pub notes: Vec<String>,
 }
 
@@ -155,6 +157,7 @@ impl Interpreter for LlmInterpreter {
         let repaired = validated.repaired();
         let usage = validated.usage();
         let latency_ms = validated.latency_ms();
+        let notes = validated.notes.clone();
         let (schedule, diagnostics, fallback) = match validated.output {
             Some(schedule) => {
                 let warnings = validated
@@ -181,7 +184,7 @@ impl Interpreter for LlmInterpreter {
             repaired,
             usage,
             latency_ms,
-            notes: Vec::new(),
+            notes,
         }
     }
 }

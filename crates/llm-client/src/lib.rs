@@ -19,13 +19,16 @@
 //!
 //! All backends implement one dyn-compatible trait, [`LlmBackend`]:
 //! - [`OpenAiBackend`] talks to any OpenAI-compatible `/v1/chat/completions` endpoint
-//!   (OpenAI, DeepSeek, vLLM, llama.cpp's `llama-server`, Ollama), with per-request timeouts,
-//!   retries with exponential backoff and jitter on 429/5xx/connection errors (honouring
-//!   `Retry-After`), bounded concurrency, and a structured-output capability probe
+//!   (OpenAI, DeepSeek, vLLM, llama.cpp's `llama-server`, Ollama), with per-request timeouts
+//!   on the whole request (a trickling body included), a cap on the body size, retries with
+//!   exponential backoff and jitter on 429/5xx/connection errors (honouring `Retry-After` up
+//!   to the policy's cap), bounded concurrency, and a structured-output capability probe
 //!   (`json_schema` → `json_object` → unconstrained) decided once per endpoint
 //!   (see [`capability`]). Acceptance of a schema is never taken as enforcement.
 //! - [`Recording`] wraps any backend and appends every exchange to a content-addressed JSONL
 //!   cache; [`Replay`] answers from that cache only, so recorded runs re-run for free.
+//! - [`FixedReply`] answers every request with one fixed text (a file's bytes), as if a model
+//!   had said it: hand-written schedules in closed loop, and hostile replies in tests.
 //! - [`LocalBackend`] spawns llama.cpp's `llama-server` with the bundled SmolLM2-135M model: a
 //!   real, offline LLM path. Install it with `scripts/install-llama.sh` (builds into
 //!   `~/.cache/point`, about 8-10 minutes on 2 cores; later runs skip it).
@@ -67,6 +70,7 @@ pub mod backend;
 pub mod cache;
 pub mod capability;
 pub mod error;
+pub mod fixed;
 pub mod interpret_file;
 pub mod interpreter;
 pub mod local;
@@ -84,6 +88,7 @@ pub use backend::{BackendInfo, LlmBackend};
 pub use cache::{CacheEntry, Recording, Replay, cache_key};
 pub use capability::StructuredMode;
 pub use error::LlmError;
+pub use fixed::FixedReply;
 pub use local::{LocalBackend, LocalConfig};
 pub use message::{ChatMessage, ChatReply, ChatRequest, Role, StructuredSchema, Usage};
 pub use openai::{OpenAiBackend, OpenAiConfig};

@@ -68,7 +68,8 @@ pub struct ChatRequest {
     pub messages: Vec<ChatMessage>,
     /// Sampling temperature; 0 asks for greedy decoding.
     pub temperature: f64,
-    /// Upper bound on generated tokens; hitting it is reported as [`crate::LlmError::Truncated`].
+    /// Upper bound on generated tokens; hitting it is reported as [`crate::LlmError::Truncated`]
+    /// (with the usage the server reported).
     pub max_tokens: u32,
     /// Sampling seed, for servers that support reproducible sampling.
     pub seed: Option<u64>,
@@ -149,4 +150,9 @@ pub struct ChatReply {
     pub attempts: u32,
     /// Whether the reply came from a replay cache rather than a live model.
     pub from_cache: bool,
+    /// What the backend wants the run record to say about how this reply came about
+    /// (e.g. a recording that kept an earlier, different reply to the same request, or a
+    /// reply file that was not valid UTF-8); empty for an ordinary reply.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }

@@ -17,6 +17,10 @@ use crate::{
 /// Longest error-response body kept in [`LlmError::Http`].
 const MAX_ERROR_BODY: usize = 2000;
 
+/// Largest response body read (16 MiB, far above any chat completion); a server sending more
+/// gets [`LlmError::BadResponse`] instead of filling memory.
+pub const MAX_BODY_BYTES: usize = 16 << 20;
+
 /// Configuration of an [`OpenAiBackend`].
 #[derive(Debug, Clone)]
 pub struct OpenAiConfig {
@@ -28,7 +32,8 @@ pub struct OpenAiConfig {
     /// Name of the environment variable that holds the API key (sent as bearer token);
     /// `None` sends no key.
     pub api_key_env: Option<String>,
-    /// Limit on one HTTP request, from connecting to the last body byte.
+    /// Limit on one HTTP request, from connecting to the last body byte (a server that
+    /// trickles its body is cut off here too). Each retry gets its own.
     pub request_timeout: Duration,
     /// Limit on establishing the connection.
     pub connect_timeout: Duration,
@@ -162,7 +167,10 @@ impl OpenAiBackend {
                 }
                 // Unknown whether the format would have been accepted: probe again next time.
                 Err(
-                    LlmError::Http { .. } | LlmError::Timeout { .. } | LlmError::Connect { .. },
+                    LlmError::Http { .. }
+                    | LlmError::Timeout { .. }
+                    | LlmError::Connect { .. }
+                    | LlmError::Interrupted { .. },
                 ) => {}
                 // The server answered 200, so it accepted this shape.
                 _ => *self.mode.lock().unwrap_or_else(PoisonError::into_inner) = Some(mode),
@@ -241,9 +249,9 @@ impl OpenAiBackend {
             .get(reqwest::header::RETRY_AFTER)
             .and_then(|v| v.to_str().ok())
             .and_then(parse_retry_after);
-        let text = match response.text().await {
+        let text = match self.read_body(response).await {
             Ok(text) => text,
-            Err(e) => return (Err(self.transport_error(&e)), retry_after),
+            Err(e) => return (Err(e), retry_after),
         };
         if !status.is_success() {
             let body = text.chars().take(MAX_ERROR_BODY).collect();
@@ -259,19 +267,52 @@ impl OpenAiBackend {
         (self.parse_reply(&text, max_tokens, mode), None)
     }
 
+    /// The body, decoded as UTF-8 (invalid sequences replaced, as `Response::text` does), at
+    /// most [`MAX_BODY_BYTES`].
+    async fn read_body(&self, mut response: reqwest::Response) -> Result<String, LlmError> {
+        let mut body = Vec::new();
+        loop {
+            match response.chunk().await {
+                Ok(Some(chunk)) => {
+                    if body.len() + chunk.len() > MAX_BODY_BYTES {
+                        return Err(LlmError::BadResponse {
+                            url: self.chat_url.clone(),
+                            why: format!("the response body exceeds {MAX_BODY_BYTES} bytes"),
+                        });
+                    }
+                    body.extend_from_slice(&chunk);
+                }
+                Ok(None) => return Ok(String::from_utf8_lossy(&body).into_owned()),
+                Err(e) if e.is_timeout() => return Err(self.timeout_error()),
+                Err(e) => {
+                    return Err(LlmError::Interrupted {
+                        url: self.chat_url.clone(),
+                        why: format!("after {} body bytes: {}", body.len(), error_chain(&e)),
+                    });
+                }
+            }
+        }
+    }
+
+    fn timeout_error(&self) -> LlmError {
+        let after_ms = self
+            .config
+            .request_timeout
+            .as_millis()
+            .try_into()
+            .unwrap_or(u64::MAX);
+        LlmError::Timeout {
+            url: self.chat_url.clone(),
+            after_ms,
+        }
+    }
+
     fn transport_error(&self, e: &reqwest::Error) -> LlmError {
-        let url = self.chat_url.clone();
         if e.is_timeout() {
-            let after_ms = self
-                .config
-                .request_timeout
-                .as_millis()
-                .try_into()
-                .unwrap_or(u64::MAX);
-            LlmError::Timeout { url, after_ms }
+            self.timeout_error()
         } else {
             LlmError::Connect {
-                url,
+                url: self.chat_url.clone(),
                 why: error_chain(e),
             }
         }
@@ -300,11 +341,13 @@ impl OpenAiBackend {
         }
         let finish_reason = choice.finish_reason.unwrap_or_else(|| "unknown".into());
         let content = choice.message.content;
+        let usage = wire.usage.unwrap_or_default();
         match finish_reason.as_str() {
             "length" => {
                 return Err(LlmError::Truncated {
                     max_tokens,
                     partial: content.unwrap_or_default(),
+                    usage,
                 });
             }
             "content_filter" => {
@@ -318,12 +361,13 @@ impl OpenAiBackend {
         Ok(ChatReply {
             text,
             finish_reason,
-            usage: wire.usage.unwrap_or_default(),
+            usage,
             latency_ms: 0,
             model: wire.model.unwrap_or_else(|| self.config.model.clone()),
             structured: mode,
             attempts: 0,
             from_cache: false,
+            notes: Vec::new(),
         })
     }
 }

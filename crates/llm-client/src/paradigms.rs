@@ -540,7 +540,7 @@ impl LlmParadigms {
             repaired,
             usage,
             latency_ms,
-            notes: Vec::new(),
+            notes: validated.notes,
         }
     }
 }

@@ -7,8 +7,11 @@
 //! raw text ─► JSON parse ─► JSON Schema validation ─► typed AST ─► static check in context
 //! ```
 //!
-//! - **Parse** ([`Stage::Parse`]): the reply must be one JSON value. A single surrounding
-//!   markdown code fence is tolerated (and the raw text is kept as it came).
+//! - **Parse** ([`Stage::Parse`]): the reply must hold one JSON value, found by
+//!   [`extract_json`]: the whole reply when it starts like JSON, else the one markdown code
+//!   block in it, else the one JSON object in the prose around it (several candidates are
+//!   refused, not guessed between). The raw text is kept as it came, and the call records how
+//!   the JSON was found. Replies over [`MAX_REPLY_BYTES`] are refused unparsed.
 //! - **Schema** ([`Stage::Schema`]): validation against the task's JSON Schema with the
 //!   `jsonschema` crate, never trusting that the server enforced it; every violation is
 //!   reported with its JSON pointer.
@@ -42,6 +45,15 @@ use crate::{
 
 /// Most schema violations reported for one reply.
 const MAX_SCHEMA_FINDINGS: usize = 20;
+
+/// Largest reply the pipeline parses (1 MiB). No reply of a few thousand tokens comes near
+/// it; a larger one is refused at [`Stage::Parse`] without being parsed, which bounds the time
+/// and memory a hostile reply can take.
+pub const MAX_REPLY_BYTES: usize = 1 << 20;
+
+/// Most bytes of a rejected reply repeated back to the model in the repair round (32 KiB);
+/// the rest is replaced by a marker saying how much was left out.
+pub const MAX_ECHOED_REPLY_BYTES: usize = 32 << 10;
 
 /// A validation stage; the one that rejected a reply is recorded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -158,6 +170,16 @@ pub enum CallKind {
     Repair,
 }
 
+impl std::fmt::Display for CallKind {
+    /// `initial` or `repair`, as serialized.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            CallKind::Initial => "initial",
+            CallKind::Repair => "repair",
+        })
+    }
+}
+
 /// One model call of a run: what was asked, what came back, what the pipeline made of it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CallRecord {
@@ -173,8 +195,8 @@ pub struct CallRecord {
     pub reply: Option<String>,
     /// The server's finish reason, when a reply came.
     pub finish_reason: Option<String>,
-    /// Token usage of the call (zero when the server's accounting was lost with the reply:
-    /// transport failures and truncated replies).
+    /// Token usage of the call, as the server reported it (truncated replies included; zero
+    /// after a transport failure, when no accounting came back).
     pub usage: Usage,
     /// Latency of the call (ms), retries included: the backend's measurement (as recorded,
     /// for replays), or the wall time measured here when the call failed.
@@ -235,6 +257,10 @@ pub struct Validated<T> {
     pub output: Option<T>,
     /// The calls, initial first.
     pub calls: Vec<CallRecord>,
+    /// Notes on how the replies came about and were read, each naming its call: the
+    /// backend's ([`crate::ChatReply::notes`], e.g. a recording that kept an earlier reply)
+    /// and the pipeline's (JSON taken from a code block or from prose).
+    pub notes: Vec<String>,
 }
 
 impl<T> Validated<T> {
@@ -273,23 +299,206 @@ fn sum_usage(calls: &[CallRecord]) -> Usage {
     })
 }
 
-/// The JSON text of a reply: trimmed, and without one surrounding markdown code fence.
-/// Returns the byte offset of the JSON text in `raw` and the text.
-pub fn json_text(raw: &str) -> (usize, &str) {
-    let start = raw.len() - raw.trim_start().len();
+/// Where [`extract_json`] found the JSON text of a reply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Extraction {
+    /// The reply (trimmed) is JSON, starts like JSON (`{`, `[`) or is empty: it is judged
+    /// whole.
+    Whole,
+    /// The body of the one markdown code block of the reply.
+    Fence,
+    /// The one JSON object in the prose of the reply.
+    Prose,
+}
+
+/// The JSON text of a reply, a slice of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Extracted<'a> {
+    /// Byte offset of [`Extracted::text`] in the reply.
+    pub offset: usize,
+    /// The JSON text.
+    pub text: &'a str,
+    /// How it was found.
+    pub how: Extraction,
+    /// Bytes of text (trimmed) before and after the JSON that were ignored, the code block's
+    /// fence lines not counted.
+    pub ignored: (usize, usize),
+}
+
+impl Extracted<'_> {
+    /// A note for the call record when text around the JSON was ignored.
+    pub fn note(&self) -> Option<String> {
+        let (before, after) = self.ignored;
+        if before == 0 && after == 0 {
+            return None;
+        }
+        let from = match self.how {
+            Extraction::Fence => "a markdown code block",
+            _ => "the text around it",
+        };
+        Some(format!(
+            "the JSON was taken from {from}; {before} byte(s) before and {after} byte(s) after it were ignored"
+        ))
+    }
+}
+
+/// Finds the one JSON value of a reply, or says why there is none to judge:
+///
+/// 1. a reply that (trimmed) is one JSON value, starts with `{` or `[`, or is empty, is the
+///    JSON text as it is (truncated or broken JSON is not searched further);
+/// 2. else a reply with exactly one markdown code block (a line opening with three
+///    backticks, up to the closing line or the end) gives that block's body;
+/// 3. else, in prose, the one balanced `{...}` span (outside JSON strings) that is valid
+///    JSON; with none valid, the first span, or the text from an unclosed `{` (so the parse
+///    error says what is wrong with it); with no `{` at all, the whole reply.
+///
+/// Several code blocks, or several valid JSON objects in prose, are an error: the reply is
+/// ambiguous and the pipeline does not guess.
+pub fn extract_json(raw: &str) -> Result<Extracted<'_>, String> {
+    let at = |text: &str| text.as_ptr() as usize - raw.as_ptr() as usize;
     let trimmed = raw.trim();
-    if let Some(after) = trimmed.strip_prefix("```")
-        && let Some(body_start) = after.find('\n')
+    if trimmed.is_empty()
+        || trimmed.starts_with('{')
+        || trimmed.starts_with('[')
+        || serde_json::from_str::<serde::de::IgnoredAny>(trimmed).is_ok()
     {
-        let body = &after[body_start + 1..];
-        if let Some(end) = body.trim_end().strip_suffix("```") {
-            let offset = start + 3 + body_start + 1;
-            let inner = end.trim_end();
-            let lead = inner.len() - inner.trim_start().len();
-            return (offset + lead, inner.trim_start());
+        return Ok(Extracted {
+            offset: at(trimmed),
+            text: trimmed,
+            how: Extraction::Whole,
+            ignored: (0, 0),
+        });
+    }
+    let blocks = fenced_blocks(raw);
+    match blocks.as_slice() {
+        [] => {}
+        [block] => {
+            let text = raw[block.body.clone()].trim();
+            return Ok(Extracted {
+                offset: at(text),
+                text,
+                how: Extraction::Fence,
+                ignored: (
+                    raw[..block.outer.start].trim().len(),
+                    raw[block.outer.end..].trim().len(),
+                ),
+            });
+        }
+        more => {
+            return Err(format!(
+                "the reply holds {} markdown code blocks; answer with exactly one JSON object",
+                more.len()
+            ));
         }
     }
-    (start, trimmed)
+    let spans = object_spans(trimmed);
+    let valid: Vec<&str> = spans
+        .iter()
+        .map(|&(a, b)| &trimmed[a..b])
+        .filter(|t| serde_json::from_str::<serde::de::IgnoredAny>(t).is_ok())
+        .collect();
+    let text = match valid.as_slice() {
+        [one] => one,
+        [] => match (spans.first(), trimmed.find('{')) {
+            (Some(&(a, b)), Some(open)) if a <= open => &trimmed[a..b],
+            (_, Some(open)) => &trimmed[open..],
+            (_, None) => trimmed,
+        },
+        more => {
+            return Err(format!(
+                "the reply holds {} JSON objects in its text; answer with exactly one",
+                more.len()
+            ));
+        }
+    };
+    let offset = at(text);
+    let ignored = (
+        raw[..offset].trim().len(),
+        raw[offset + text.len()..].trim().len(),
+    );
+    Ok(Extracted {
+        offset,
+        text,
+        how: if ignored == (0, 0) {
+            Extraction::Whole
+        } else {
+            Extraction::Prose
+        },
+        ignored,
+    })
+}
+
+/// A markdown code block: its body, and its extent with the fence lines.
+struct Fenced {
+    body: std::ops::Range<usize>,
+    outer: std::ops::Range<usize>,
+}
+
+/// The markdown code blocks of `raw`: after a line opening with three backticks, up to the
+/// next such line (or the end).
+fn fenced_blocks(raw: &str) -> Vec<Fenced> {
+    let mut blocks = Vec::new();
+    let mut open: Option<(usize, usize)> = None;
+    let mut pos = 0;
+    for line in raw.split_inclusive('\n') {
+        let fence = line.trim_start().starts_with("```");
+        match (fence, open) {
+            (true, None) => open = Some((pos, pos + line.len())),
+            (true, Some((outer, body))) => {
+                blocks.push(Fenced {
+                    body: body..pos,
+                    outer: outer..pos + line.len(),
+                });
+                open = None;
+            }
+            _ => {}
+        }
+        pos += line.len();
+    }
+    if let Some((outer, body)) = open {
+        blocks.push(Fenced {
+            body: body..raw.len(),
+            outer: outer..raw.len(),
+        });
+    }
+    blocks
+}
+
+/// The top-level balanced `{...}` spans of `text` (byte ranges), braces inside JSON strings
+/// not counted. Iterative: any nesting depth is fine.
+fn object_spans(text: &str) -> Vec<(usize, usize)> {
+    let mut spans = Vec::new();
+    let (mut depth, mut start) = (0usize, 0usize);
+    let (mut in_string, mut escaped) = (false, false);
+    for (i, b) in text.bytes().enumerate() {
+        if depth > 0 && in_string {
+            match (escaped, b) {
+                (true, _) => escaped = false,
+                (false, b'\\') => escaped = true,
+                (false, b'"') => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match b {
+            b'{' => {
+                if depth == 0 {
+                    start = i;
+                }
+                depth += 1;
+            }
+            b'}' if depth > 0 => {
+                depth -= 1;
+                if depth == 0 {
+                    spans.push((start, i + 1));
+                }
+            }
+            b'"' if depth > 0 => in_string = true,
+            _ => {}
+        }
+    }
+    spans
 }
 
 fn span_at(raw: &str, offset: usize, len: usize) -> FindingSpan {
@@ -308,7 +517,59 @@ pub fn validate_reply<T: Task>(
     raw: &str,
     ctx: &T::Ctx,
 ) -> Result<(T::Output, Vec<Finding>), StageFailure> {
-    let (offset, text) = json_text(raw);
+    validate(task, raw, ctx).1
+}
+
+/// A [`Stage::Parse`] failure with one `E002` finding.
+fn parse_failure(name: &str, message: String, help: &str) -> StageFailure {
+    StageFailure {
+        stage: Stage::Parse,
+        message: message.clone(),
+        findings: vec![Finding::error("E002", name, "", message, help)],
+    }
+}
+
+/// What [`validate_reply`] returns: the accepted output and its warnings, or the failure.
+type Verdict<O> = Result<(O, Vec<Finding>), StageFailure>;
+
+/// [`validate_reply`], plus the note on how the JSON was found (see [`Extracted::note`]).
+fn validate<T: Task>(task: &T, raw: &str, ctx: &T::Ctx) -> (Option<String>, Verdict<T::Output>) {
+    if raw.len() > MAX_REPLY_BYTES {
+        return (
+            None,
+            Err(parse_failure(
+                "too-large",
+                format!(
+                    "the reply is {} bytes, more than the {MAX_REPLY_BYTES}-byte limit; it was not parsed",
+                    raw.len()
+                ),
+                "answer with one short JSON object and nothing else",
+            )),
+        );
+    }
+    let extracted = match extract_json(raw) {
+        Ok(e) => e,
+        Err(why) => {
+            return (
+                None,
+                Err(parse_failure(
+                    "ambiguous",
+                    why,
+                    "answer with exactly one JSON object and nothing else",
+                )),
+            );
+        }
+    };
+    (extracted.note(), validate_json(task, raw, extracted, ctx))
+}
+
+fn validate_json<T: Task>(
+    task: &T,
+    raw: &str,
+    extracted: Extracted<'_>,
+    ctx: &T::Ctx,
+) -> Result<(T::Output, Vec<Finding>), StageFailure> {
+    let (offset, text) = (extracted.offset, extracted.text);
     let value: Value = serde_json::from_str(text).map_err(|e| {
         let at = if e.line() > 0 {
             let (line, col) = (e.line(), e.column());
@@ -341,6 +602,24 @@ pub fn validate_reply<T: Task>(
     let spans = point_schedule_dsl::json::locate(text);
     let locate =
         |pointer: &str| span_for(&spans, pointer).map(|s| span_at(raw, offset + s.offset, s.len));
+    if let Some((pointer, key)) = duplicate_key(text) {
+        let message = format!(
+            "key `{key}` appears more than once in one object (at {pointer:?}); which one counts would be a guess"
+        );
+        let mut f = Finding::error(
+            "E002",
+            "duplicate-key",
+            pointer.clone(),
+            message.clone(),
+            "give every key once per object",
+        );
+        f.span = locate(&pointer);
+        return Err(StageFailure {
+            stage: Stage::Parse,
+            message,
+            findings: vec![f],
+        });
+    }
     let violations: Vec<Finding> = task
         .validator()
         .iter_errors(&value)
@@ -411,6 +690,104 @@ pub fn validate_reply<T: Task>(
     Ok((output, findings))
 }
 
+/// The pointer and key of the first key that appears twice in one object of `text` (valid
+/// JSON: serde_json keeps the last of duplicate keys silently, so they are looked for here).
+fn duplicate_key(text: &str) -> Option<(String, String)> {
+    let mut found = None;
+    let mut de = serde_json::Deserializer::from_str(text);
+    // The text parsed as a `Value` already; an error here cannot happen, and would only mean
+    // no duplicate was found.
+    let _ = serde::de::DeserializeSeed::deserialize(
+        KeyWalk {
+            pointer: String::new(),
+            found: &mut found,
+        },
+        &mut de,
+    );
+    found
+}
+
+/// Walks a JSON document, remembering the first duplicate key (see [`duplicate_key`]).
+struct KeyWalk<'a> {
+    pointer: String,
+    found: &'a mut Option<(String, String)>,
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for KeyWalk<'_> {
+    type Value = ();
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for KeyWalk<'_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("any JSON value")
+    }
+
+    fn visit_bool<E>(self, _: bool) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_i64<E>(self, _: i64) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_u64<E>(self, _: u64) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_f64<E>(self, _: f64) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_str<E>(self, _: &str) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_unit<E>(self) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let found = self.found;
+        let mut i = 0usize;
+        while seq
+            .next_element_seed(KeyWalk {
+                pointer: format!("{}/{i}", self.pointer),
+                found: &mut *found,
+            })?
+            .is_some()
+        {
+            i += 1;
+        }
+        Ok(())
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let found = self.found;
+        let mut seen = std::collections::HashSet::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let here = format!(
+                "{}/{}",
+                self.pointer,
+                point_schedule_dsl::json::escape(&key)
+            );
+            if found.is_none() && !seen.insert(key.clone()) {
+                *found = Some((here.clone(), key));
+            }
+            map.next_value_seed(KeyWalk {
+                pointer: here,
+                found: &mut *found,
+            })?;
+        }
+        Ok(())
+    }
+}
+
 fn pointer_of(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;
     let mut out = String::new();
@@ -461,6 +838,7 @@ pub async fn run_task<T: Task>(
 ) -> Validated<T::Output> {
     let info = backend.describe();
     let mut calls = Vec::new();
+    let mut notes = Vec::new();
     let mut conversation = messages;
     for kind in [CallKind::Initial, CallKind::Repair] {
         let mut request = ChatRequest::new(conversation.clone())
@@ -496,19 +874,23 @@ pub async fn run_task<T: Task>(
                 call.http_attempts = reply.attempts;
                 call.structured = Some(reply.structured);
                 call.from_cache = reply.from_cache;
+                notes.extend(reply.notes.iter().map(|n| format!("{kind} call: {n}")));
                 reply.text
             }
             Err(e) => {
-                // No reply accounting: the latency is measured here, usage is unknown (0).
+                // No reply accounting: the latency is measured here.
                 call.latency_ms = started.elapsed().as_millis().try_into().unwrap_or(u64::MAX);
                 let failure = match e {
-                    // The model said something, cut off: worth one repair.
+                    // The model said something, cut off: worth one repair. The tokens were
+                    // spent all the same.
                     LlmError::Truncated {
                         max_tokens,
                         partial,
+                        usage,
                     } => {
                         call.reply = Some(partial);
                         call.finish_reason = Some("length".into());
+                        call.usage = usage;
                         truncation_failure(max_tokens)
                     }
                     // The model said nothing: no repair.
@@ -522,31 +904,53 @@ pub async fn run_task<T: Task>(
                 let json = findings_json(&failure.findings);
                 call.failure = Some(failure);
                 calls.push(call);
-                conversation = prompts.repair(&conversation, &partial, &json);
+                conversation = prompts.repair(&conversation, echoed(&partial).as_ref(), &json);
                 continue;
             }
         };
-        match validate_reply(task, &raw, ctx) {
+        let (note, validated) = validate(task, &raw, ctx);
+        notes.extend(note.map(|n| format!("{kind} call: {n}")));
+        match validated {
             Ok((output, warnings)) => {
                 call.warnings = warnings;
                 calls.push(call);
                 return Validated {
                     output: Some(output),
                     calls,
+                    notes,
                 };
             }
             Err(failure) => {
                 let json = findings_json(&failure.findings);
                 call.failure = Some(failure);
                 calls.push(call);
-                conversation = prompts.repair(&conversation, &raw, &json);
+                conversation = prompts.repair(&conversation, echoed(&raw).as_ref(), &json);
             }
         }
     }
     Validated {
         output: None,
         calls,
+        notes,
     }
+}
+
+/// A rejected reply as repeated in the repair round: whole up to
+/// [`MAX_ECHOED_REPLY_BYTES`], else its start and a marker saying how much was left out.
+fn echoed(reply: &str) -> std::borrow::Cow<'_, str> {
+    if reply.len() <= MAX_ECHOED_REPLY_BYTES {
+        return reply.into();
+    }
+    let mut end = MAX_ECHOED_REPLY_BYTES;
+    while !reply.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!(
+        "{}\n[... {} more bytes of this reply not repeated]",
+        &reply[..end],
+        reply.len() - end
+    )
+    .into()
 }
 
 /// The findings as the compact JSON array of the repair message.

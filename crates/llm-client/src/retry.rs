@@ -12,7 +12,9 @@ pub struct RetryPolicy {
     pub max_attempts: u32,
     /// Backoff before the first retry; doubled for every further retry.
     pub base_delay: Duration,
-    /// Upper bound of the computed backoff (a server's `Retry-After` is honoured even if longer).
+    /// Upper bound of every wait, a server's `Retry-After` included: a server asking for
+    /// longer waits this long, so no server can hold a call beyond
+    /// [`RetryPolicy::max_total_delay`] plus the request timeouts.
     pub max_delay: Duration,
 }
 
@@ -37,11 +39,11 @@ impl RetryPolicy {
     }
 
     /// The wait before retry number `retry` (1 = first retry). A server-given `Retry-After`
-    /// wins; otherwise `base_delay * 2^(retry-1)`, capped at `max_delay`, with "equal jitter":
-    /// uniformly drawn from the upper half of that value.
+    /// wins, capped at `max_delay`; otherwise `base_delay * 2^(retry-1)`, capped at
+    /// `max_delay`, with "equal jitter": uniformly drawn from the upper half of that value.
     pub fn delay(&self, retry: u32, retry_after: Option<Duration>) -> Duration {
         if let Some(after) = retry_after {
-            return after;
+            return after.min(self.max_delay);
         }
         let exp = self
             .base_delay
@@ -49,16 +51,26 @@ impl RetryPolicy {
         let cap = exp.min(self.max_delay);
         cap / 2 + cap.mul_f64(rand::rng().random_range(0.0..=0.5))
     }
+
+    /// The longest a call can spend waiting between its tries: `max_attempts - 1` waits of
+    /// at most `max_delay` each. A call's worst case is this plus `max_attempts` request
+    /// timeouts.
+    pub fn max_total_delay(&self) -> Duration {
+        self.max_delay
+            .saturating_mul(self.max_attempts.saturating_sub(1))
+    }
 }
 
-/// Parses a `Retry-After` header given in (possibly fractional) seconds; HTTP dates are ignored.
+/// Parses a `Retry-After` header given in (possibly fractional) seconds; HTTP dates, negative
+/// and non-finite values are ignored, and values too large for a [`Duration`] (a hostile
+/// `1e300`) are ignored too rather than panicking.
 pub fn parse_retry_after(value: &str) -> Option<Duration> {
     value
         .trim()
         .parse::<f64>()
         .ok()
         .filter(|s| s.is_finite() && *s >= 0.0)
-        .map(Duration::from_secs_f64)
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
 }
 
 #[cfg(test)]
@@ -89,10 +101,17 @@ mod tests {
                 "{d4:?}"
             );
         }
+        // A server's Retry-After wins, up to max_delay.
+        assert_eq!(
+            p.delay(1, Some(Duration::from_millis(70))),
+            Duration::from_millis(70)
+        );
         assert_eq!(
             p.delay(1, Some(Duration::from_secs(7))),
-            Duration::from_secs(7)
+            Duration::from_millis(300)
         );
+        assert_eq!(p.max_total_delay(), Duration::from_millis(1200));
+        assert_eq!(RetryPolicy::none().max_total_delay(), Duration::ZERO);
     }
 
     #[test]
@@ -101,5 +120,12 @@ mod tests {
         assert_eq!(parse_retry_after("0.25"), Some(Duration::from_millis(250)));
         assert_eq!(parse_retry_after("Wed, 21 Oct 2015 07:28:00 GMT"), None);
         assert_eq!(parse_retry_after("-1"), None);
+        assert_eq!(parse_retry_after("NaN"), None);
+        // Too large for a Duration: ignored, not a panic.
+        assert_eq!(parse_retry_after("1e300"), None);
+        assert_eq!(
+            parse_retry_after("1e9"),
+            Some(Duration::from_secs(1_000_000_000))
+        );
     }
 }

@@ -190,6 +190,14 @@ async fn corrupt_or_tampered_cache_lines_are_reported_with_line_numbers() {
         matches!(err, LlmError::CacheCorrupt { line: 2, .. }),
         "{err:?}"
     );
+    // A recording reads the file it appends to, and refuses it the same way.
+    let err = Recording::new(server.backend(|_| {}), &path)
+        .err()
+        .expect("a corrupt cache is refused");
+    assert!(
+        matches!(err, LlmError::CacheCorrupt { line: 2, .. }),
+        "{err:?}"
+    );
 
     std::fs::write(
         &path,
@@ -207,4 +215,37 @@ async fn corrupt_or_tampered_cache_lines_are_reported_with_line_numbers() {
         matches!(err, LlmError::Io { .. }) && err.to_string().contains("absent.jsonl"),
         "{err}"
     );
+}
+
+#[tokio::test]
+async fn recording_a_request_twice_keeps_one_line_and_notes_only_a_changed_answer() {
+    let changed = support::Behaviour::Complete {
+        content: "something else".into(),
+        finish_reason: "stop".into(),
+    };
+    // Echo, echo (same answer), then a different answer to the same request.
+    let server = MockServer::start(vec![
+        support::Behaviour::Echo,
+        support::Behaviour::Echo,
+        changed,
+    ])
+    .await;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("llm.jsonl");
+    let recording = Recording::new(server.backend(|_| {}), &path).unwrap();
+    let first = recording.chat(&ask("same")).await.unwrap();
+    assert!(!first.from_cache && first.notes.is_empty());
+    let again = recording.chat(&ask("same")).await.unwrap();
+    assert_eq!(again.text, "echo: same");
+    assert!(again.from_cache && again.notes.is_empty(), "{again:?}");
+    let changed = recording.chat(&ask("same")).await.unwrap();
+    assert_eq!(changed.text, "echo: same", "the first reply answers");
+    assert_eq!(changed.notes.len(), 1);
+    assert!(
+        changed.notes[0].contains("(14 characters"),
+        "{:?}",
+        changed.notes
+    );
+    assert_eq!(server.received().len(), 3, "the server is asked every time");
+    assert_eq!(lines(&path).len(), 1);
 }

@@ -225,8 +225,11 @@ async fn finish_reason_length_is_truncated() {
     };
     let server = MockServer::always(partial).await;
     let err = server.backend(|_| {}).chat(&request()).await.unwrap_err();
+    // The mock counts words: 3 + 2 in the prompt, 1 in the cut-off reply. They were spent,
+    // so they are reported with the truncation.
     assert!(
-        matches!(&err, LlmError::Truncated { max_tokens: 16, partial } if partial == "{\"behav"),
+        matches!(&err, LlmError::Truncated { max_tokens: 16, partial, usage }
+            if partial == "{\"behav" && *usage == Usage { prompt_tokens: 5, completion_tokens: 1 }),
         "{err:?}"
     );
 }

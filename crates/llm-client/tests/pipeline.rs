@@ -5,7 +5,9 @@ mod support;
 use std::sync::Arc;
 
 use point_llm_client::interpreter::{InterpretationRecord, Interpreter, LlmInterpreter};
-use point_llm_client::pipeline::{CallKind, ScheduleTask, Stage, validate_reply};
+use point_llm_client::pipeline::{
+    CallKind, Extraction, ScheduleTask, Stage, extract_json, validate_reply,
+};
 use point_llm_client::{LlmBackend, Recording, Replay};
 use point_schedule_dsl::{Behaviour, Context, compile};
 use support::{Behaviour as Reply, MockServer};
@@ -92,6 +94,64 @@ fn each_stage_names_where_it_failed() {
         err.findings.iter().any(|f| f.code == "E301"),
         "{:?}",
         err.findings
+    );
+}
+
+#[test]
+fn json_is_found_in_fences_and_prose_and_findings_point_into_the_raw_reply() {
+    // Braces inside JSON strings do not end the object.
+    let text = r#"Plan: {"rationale": "braces } { inside", "version": 2} - done"#;
+    let e = extract_json(text).unwrap();
+    assert_eq!(e.how, Extraction::Prose);
+    assert_eq!(
+        e.text,
+        r#"{"rationale": "braces } { inside", "version": 2}"#
+    );
+    assert_eq!((e.offset, e.ignored), (6, (5, 6)));
+    assert!(
+        e.note()
+            .unwrap()
+            .contains("5 byte(s) before and 6 byte(s) after")
+    );
+
+    let fenced = "Sure:\n```json\n{\"a\": 1}\n```\nBye.";
+    let e = extract_json(fenced).unwrap();
+    assert_eq!(
+        (e.how, e.text, e.offset),
+        (Extraction::Fence, "{\"a\": 1}", 14)
+    );
+    assert_eq!(e.ignored, (5, 4));
+    // A fence that is the whole reply, and a reply that is JSON, ignore nothing.
+    let e = extract_json("```json\n[1, 2]\n```\n").unwrap();
+    assert_eq!(
+        (e.how, e.text, e.note()),
+        (Extraction::Fence, "[1, 2]", None)
+    );
+    let e = extract_json("  \"just a string\" ").unwrap();
+    assert_eq!((e.how, e.text), (Extraction::Whole, "\"just a string\""));
+    // Prose with broken JSON: the first span is judged, so the parse error says why.
+    let e = extract_json("I think {\"a\": } works").unwrap();
+    assert_eq!(e.text, "{\"a\": }");
+    // Two candidates are refused.
+    let err = extract_json("either {\"a\": 1} or {\"b\": 2}").unwrap_err();
+    assert!(err.contains("2 JSON objects"), "{err}");
+
+    // A schema failure in prose-wrapped JSON is located in the raw reply.
+    let mut value: serde_json::Value = serde_json::from_str(&change_left_json()).unwrap();
+    value["version"] = "one".into();
+    let raw = format!("Here you go:\n{value}\nThanks!");
+    let err = validate_reply(ScheduleTask::get(), &raw, &rightmost()).unwrap_err();
+    assert_eq!(err.stage, Stage::Schema);
+    let span = err
+        .findings
+        .iter()
+        .find(|f| f.pointer == "/version")
+        .and_then(|f| f.span)
+        .unwrap();
+    assert_eq!(&raw[span.offset..span.offset + span.len], "\"one\"");
+    assert_eq!(
+        (span.line, span.column),
+        (2, raw.lines().nth(1).unwrap().find("\"one").unwrap() + 1)
     );
 }
 
@@ -226,6 +286,27 @@ async fn truncated_replies_are_repaired() {
     assert_eq!(stages, [Stage::Truncated, Stage::Parse]);
     assert_eq!(record.calls[0].reply.as_deref(), Some(cut));
     assert_eq!(record.calls[0].finish_reason.as_deref(), Some("length"));
+    // The truncated call's tokens were spent and are recorded (the mock counts words).
+    let words = |i: usize| -> u32 {
+        server.received()[i].body["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["content"].as_str().unwrap().split_whitespace().count() as u32)
+            .sum()
+    };
+    let spent = |i: usize| point_llm_client::Usage {
+        prompt_tokens: words(i),
+        completion_tokens: cut.split_whitespace().count() as u32,
+    };
+    assert!(words(0) > 100, "the prompt has {} words", words(0));
+    assert_eq!(record.calls[0].usage, spent(0));
+    assert_eq!(record.calls[1].usage, spent(1));
+    assert_eq!(
+        record.usage.prompt_tokens,
+        words(0) + words(1),
+        "the record sums both calls"
+    );
     let repair = server.received()[1].body["messages"][3]["content"]
         .as_str()
         .unwrap()

@@ -19,7 +19,20 @@
 //!    lane has a TTC (gap over closing speed, current speeds) under
 //!    [`SafetyConfig::ttc_threshold`] (1.5 s) while closing at more than
 //!    [`SafetyConfig::ttc_min_closing`].
-//! 3. **Invalid plan.** An empty trajectory or one with non-finite values.
+//! 3. **Stopping distance.** The lead vehicle in the ego's lane is closer
+//!    than the ego needs to stop behind it: the bumper gap is below
+//!    `v·t_r + v²/(2·a) − v_l²/(2·a_l) + margin`, with the ego's speed `v`,
+//!    [`SafetyConfig::stopping_reaction`] `t_r` (0.4 s: a tick, the 0.2 s
+//!    acceleration lag and the tracker's response), the deceleration an
+//!    emergency stop achieves [`SafetyConfig::stopping_decel`] `a` (7 m/s²,
+//!    below the commanded 8 m/s² as the tracker executes it), the lead's
+//!    speed `v_l`, its deceleration `a_l` (the one seen, for a track seen
+//!    braking, else `a`: it can brake as hard as we can) and
+//!    [`SafetyConfig::stopping_margin`] (2 m), while the ego moves faster
+//!    than 1 m/s. The TTC rule alone fires
+//!    too late at speed: closing on a stopped queue at 25 m/s, TTC 1.5 s is
+//!    37.5 m, and stopping takes 10 + 45 = 55 m.
+//! 4. **Invalid plan.** An empty trajectory or one with non-finite values.
 //!
 //! Only collisions that would be the ego's fault count: at a track's first
 //! predicted contact the ego must be moving and the other box's centre must
@@ -45,6 +58,7 @@ use std::collections::BTreeMap;
 
 /// Tunables of the safety layer. Defaults are documented on each field.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SafetyConfig {
     /// How far ahead the plan is checked for collisions (s). Default 2.0.
     pub collision_horizon: f64,
@@ -71,6 +85,17 @@ pub struct SafetyConfig {
     pub longitudinal_margin: f64,
     /// Length of the emergency trajectory (s). Default 6.0.
     pub trajectory_horizon: f64,
+    /// Whether the stopping-distance rule (3 in the module docs) applies.
+    /// Default true.
+    pub stopping_distance: bool,
+    /// Reaction time of the stopping-distance rule (s): a tick, the
+    /// acceleration lag and the tracker's response. Default 0.4.
+    pub stopping_reaction: f64,
+    /// Deceleration an emergency stop achieves, as the tracker executes it
+    /// (m/s², positive). Default 7.0.
+    pub stopping_decel: f64,
+    /// Gap left at a standstill by the stopping-distance rule (m). Default 2.0.
+    pub stopping_margin: f64,
 }
 
 impl Default for SafetyConfig {
@@ -85,6 +110,10 @@ impl Default for SafetyConfig {
             braking_threshold: 1.0,
             longitudinal_margin: 0.3,
             trajectory_horizon: 6.0,
+            stopping_distance: true,
+            stopping_reaction: 0.4,
+            stopping_decel: 7.0,
+            stopping_margin: 2.0,
         }
     }
 }
@@ -107,6 +136,16 @@ pub enum InterventionReason {
         /// Its time to collision (s).
         ttc: f64,
     },
+    /// The lead vehicle `track` is closer than the ego needs to stop
+    /// behind it.
+    StoppingDistance {
+        /// Track id of the lead vehicle.
+        track: u32,
+        /// Its bumper gap (m).
+        gap: f64,
+        /// The gap the ego needs (m).
+        needed: f64,
+    },
     /// The plan had no samples or non-finite values.
     InvalidPlan,
     /// The danger has cleared for `clear_ticks` ticks; braking continues
@@ -126,6 +165,10 @@ impl std::fmt::Display for InterventionReason {
             InterventionReason::LowTtc { track, ttc } => {
                 write!(f, "ttc {ttc:.2} s to lead track {track}")
             }
+            InterventionReason::StoppingDistance { track, gap, needed } => write!(
+                f,
+                "gap {gap:.1} m to lead track {track}, {needed:.1} m needed to stop"
+            ),
             InterventionReason::InvalidPlan => write!(f, "invalid plan"),
             InterventionReason::Holding { clear_ticks } => {
                 write!(f, "holding, clear for {clear_ticks} ticks")
@@ -355,12 +398,36 @@ impl SafetyLayer {
             }
         }
         let lead = input.scene.current.as_ref().and_then(|l| l.lead.as_ref())?;
+        let needed = self.stopping_gap(obs.ego.v, lead.speed, accels.get(&lead.id).copied());
+        // Standing or creeping in a queue is not a danger this rule sees.
+        if self.config.stopping_distance && obs.ego.v > 1.0 && lead.gap < needed {
+            return Some(InterventionReason::StoppingDistance {
+                track: lead.id,
+                gap: lead.gap,
+                needed,
+            });
+        }
         let ttc = lead.ttc?;
         (ttc < self.config.ttc_threshold && -lead.rel_speed > self.config.ttc_min_closing)
             .then_some(InterventionReason::LowTtc {
                 track: lead.id,
                 ttc,
             })
+    }
+}
+
+impl SafetyLayer {
+    /// The bumper gap the ego at speed `v` needs to stop behind a lead at
+    /// speed `v_lead` that may brake (at `lead_accel`, when it is seen
+    /// braking; else as hard as the ego can): rule 3 of the module docs.
+    pub fn stopping_gap(&self, v: f64, v_lead: f64, lead_accel: Option<f64>) -> f64 {
+        let c = &self.config;
+        let v = v.max(0.0);
+        let v_lead = v_lead.max(0.0);
+        let a = c.stopping_decel.max(1e-3);
+        let a_lead = lead_accel.map_or(a, |x| (-x).max(1e-3));
+        v * c.stopping_reaction + v * v / (2.0 * a) - v_lead * v_lead / (2.0 * a_lead)
+            + c.stopping_margin
     }
 }
 
@@ -437,5 +504,25 @@ pub fn emergency_trajectory(input: &PlanningInput<'_>, decel: f64, horizon: f64)
                 })
                 .collect(),
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stopping_gap_is_reaction_plus_braking_minus_the_leads_braking() {
+        let layer = SafetyLayer::new(SafetyConfig::default());
+        // A stopped lead at 25 m/s: 25·0.4 + 25²/(2·7) + 2 = 10 + 44.64 + 2.
+        assert!((layer.stopping_gap(25.0, 0.0, None) - 56.642_857).abs() < 1e-5);
+        // A lead at the same speed, not seen braking, brakes as hard as we
+        // can: only the reaction distance and the margin remain.
+        assert!((layer.stopping_gap(25.0, 25.0, None) - 12.0).abs() < 1e-9);
+        // A lead seen braking at 8 m/s² from 20 m/s stops in 25 m.
+        let g = layer.stopping_gap(25.0, 20.0, Some(-8.0));
+        assert!((g - (10.0 + 625.0 / 14.0 - 25.0 + 2.0)).abs() < 1e-9, "{g}");
+        // Standing still needs only the margin.
+        assert!((layer.stopping_gap(0.0, 0.0, None) - 2.0).abs() < 1e-12);
     }
 }

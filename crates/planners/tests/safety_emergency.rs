@@ -208,12 +208,17 @@ fn a_constant_velocity_forecast_alone_reacts_later() {
     // takes 15 m/s × 0.3 s of lag plus 15²/(2·7.3) ≈ 20 m, while the
     // leader's rear comes to rest 15 + 15 + 18.75 = 48.75 m ahead of the
     // ego's starting bumper, which is at 30 m by then: 18.75 m. This is why
-    // the default forecast is braking-aware.
-    let mut aware = SafetyLayer::new(SafetyConfig::default());
+    // the default forecast is braking-aware. Both layers compared here work
+    // from their forecasts alone (the stopping-distance rule off).
+    let forecasts_only = SafetyConfig {
+        stopping_distance: false,
+        ..SafetyConfig::default()
+    };
+    let mut aware = SafetyLayer::new(forecasts_only);
     let (h_aware, _) = drive(Some(&mut aware));
     let mut cv = SafetyLayer::new(SafetyConfig {
         braking_forecast: false,
-        ..SafetyConfig::default()
+        ..forecasts_only
     });
     let (h_cv, log_cv) = drive(Some(&mut cv));
     let t_aware = aware.interventions()[0].time;

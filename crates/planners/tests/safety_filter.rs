@@ -118,7 +118,13 @@ fn a_fast_follower_about_to_rear_end_the_ego_is_not_braked_for() {
 #[test]
 fn low_ttc_triggers_even_when_the_plan_brakes_just_enough() {
     let m = map();
-    let mut layer = SafetyLayer::new(SafetyConfig::default());
+    // The TTC rule alone (the stopping-distance rule, which fires first
+    // here, is tested below).
+    let ttc_only = SafetyConfig {
+        stopping_distance: false,
+        ..SafetyConfig::default()
+    };
+    let mut layer = SafetyLayer::new(ttc_only);
     // A stopped car 15 m ahead at 15 m/s: TTC = 1.0 s. A plan braking at
     // 8 m/s² stops in 14.06 m, clear of the car (also with the 0.3 m
     // margin), so no collision is predicted, but the TTC rule fires.
@@ -132,10 +138,47 @@ fn low_ttc_triggers_even_when_the_plan_brakes_just_enough() {
         other => panic!("{other:?}"),
     }
     // At 25 m the TTC is 1.67 s and the braking plan passes.
+    let mut layer = SafetyLayer::new(ttc_only);
+    let o = obs(0, 15.0, vec![car(9, ego_front() + 25.0 + 2.4, 0.0)]);
+    let p = plan(&m, &o, Some(8.0));
+    assert_eq!(filter(&mut layer, &m, &o, p), None);
+}
+
+#[test]
+fn the_stopping_distance_rule_fires_before_the_ttc_rule_at_speed() {
+    let m = map();
+    // Stopping from 15 m/s behind a stopped car needs 15·0.4 + 15²/(2·7)
+    // + 2 = 24.07 m: at a 15 m gap the rule fires, at 25 m it does not.
+    let mut layer = SafetyLayer::new(SafetyConfig::default());
+    let o = obs(0, 15.0, vec![car(9, ego_front() + 15.0 + 2.4, 0.0)]);
+    let p = plan(&m, &o, Some(8.0));
+    match filter(&mut layer, &m, &o, p) {
+        Some(InterventionReason::StoppingDistance { track, gap, needed }) => {
+            assert_eq!(track, 9);
+            assert!((gap - 15.0).abs() < 1e-6, "{gap}");
+            assert!((needed - 24.071_428).abs() < 1e-5, "{needed}");
+        }
+        other => panic!("{other:?}"),
+    }
     let mut layer = SafetyLayer::new(SafetyConfig::default());
     let o = obs(0, 15.0, vec![car(9, ego_front() + 25.0 + 2.4, 0.0)]);
     let p = plan(&m, &o, Some(8.0));
     assert_eq!(filter(&mut layer, &m, &o, p), None);
+    // At 25 m/s a stopped car 40 m ahead has a TTC of 1.6 s, above the
+    // TTC threshold, yet stopping needs 56.6 m: only this rule sees it.
+    let mut layer = SafetyLayer::new(SafetyConfig::default());
+    let o = obs(0, 25.0, vec![car(9, ego_front() + 40.0 + 2.4, 0.0)]);
+    let p = plan(&m, &o, Some(8.0));
+    assert!(matches!(
+        filter(&mut layer, &m, &o, p),
+        Some(InterventionReason::StoppingDistance { track: 9, .. })
+    ));
+    let mut ttc_only = SafetyLayer::new(SafetyConfig {
+        stopping_distance: false,
+        ..SafetyConfig::default()
+    });
+    let p = plan(&m, &o, Some(8.0));
+    assert_eq!(filter(&mut ttc_only, &m, &o, p), None);
 }
 
 #[test]

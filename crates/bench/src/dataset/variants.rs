@@ -475,16 +475,21 @@ pub fn verify_noise(data_dir: &Path) -> Result<(), DatasetError> {
         path: path.display().to_string(),
         source,
     })?;
-    match super::regen::first_difference(&committed, &fresh) {
-        None => Ok(()),
-        Some(at) => Err(DatasetError::Parse {
-            path: path.display().to_string(),
-            line: 0,
-            message: format!(
-                "differs from a fresh generation ({at}); run `point-bench dataset noise`"
-            ),
-        }),
+    if committed == fresh {
+        return Ok(());
     }
+    // The first line that differs (1-based), or the line after the shorter file.
+    let line = committed
+        .lines()
+        .zip(fresh.lines())
+        .position(|(a, b)| a != b)
+        .unwrap_or_else(|| committed.lines().count().min(fresh.lines().count()))
+        + 1;
+    Err(DatasetError::Parse {
+        path: path.display().to_string(),
+        line,
+        message: "differs from a fresh generation; run `point-bench dataset noise`".into(),
+    })
 }
 
 fn fresh_noise(data_dir: &Path) -> Result<String, DatasetError> {

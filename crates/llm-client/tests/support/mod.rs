@@ -1,6 +1,8 @@
 //! A real OpenAI-style chat server on loopback that misbehaves on demand.
 #![allow(dead_code)] // each test binary uses a different subset
 
+pub mod raw;
+
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
